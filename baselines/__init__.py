@@ -1,0 +1,1 @@
+"""Reference policies (passive, skyhook, SMC, SMC+QFT) and the QFT toolkit."""

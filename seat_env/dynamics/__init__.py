@@ -1,0 +1,1 @@
+"""Pure, batched right-hand sides and the compiled fixed-step integrator."""

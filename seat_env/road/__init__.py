@@ -1,0 +1,1 @@
+"""Excitation: road-frequency sweeps, ISO 8608 random roads, bumps, desired seat motion."""

@@ -1,0 +1,1 @@
+"""Learned-policy training and evaluation on stable-baselines3."""
