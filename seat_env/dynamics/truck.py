@@ -1,0 +1,279 @@
+"""5-DOF roll-and-bounce truck with the servo-hydraulic seat actuator (chapter section 4.1).
+
+State (rows of a state-major array ``(12, N)``; deflections are measured from static
+equilibrium, so gravity and the static preloads cancel — the chapter's equations carry no
+gravity term; up is positive, roll angles are positive when the left side (``+y``) rises):
+
+====  ==========  ======  ==============================================
+row   name        unit    meaning
+====  ==========  ======  ==============================================
+0     x_u         m       axle (unsprung mass) bounce
+1     theta_u     rad     axle roll
+2     x_s         m       sprung mass bounce
+3     theta_s     rad     sprung mass roll
+4     x_h         m       seat (driver + seat) bounce
+5-9   (rates)     m/s,    time derivatives of rows 0-4
+                  rad/s
+10    P_L         Pa      load pressure across the piston, eq. (35)
+11    x_v         m       spool position, first-order spool dynamics
+====  ==========  ======  ==============================================
+
+Forces (chapter eqs. (34), (37)–(41), with the additions the errata call for):
+
+* tires ``d_t1 = x_u + (T+A) sin θ_u − z_L``, ``d_t2 = x_u + T sin θ_u − z_L``,
+  ``d_t3 = x_u − T sin θ_u − z_R``, ``d_t4 = x_u − (T+A) sin θ_u − z_R`` — the road
+  displacements ``z_L``, ``z_R`` under the left and right tracks are an **addition**;
+* suspension ``d_s1,2 = (x_s − x_u) ± S (sin θ_s − sin θ_u)``;
+* seat ``d_h = x_h − (x_s + a₁ sin θ_s)``;
+* all through the law ``F = k1 d + k2 d³ + c1 ḋ + c2 ḋ|ḋ|``;
+* actuator ``F_af = A P_L`` on the seat (eq. 34) and its **reaction** ``−F_af`` with roll moment
+  ``−a₁ F_af cos θ_s`` on the sprung mass (missing from eqs. (39)–(41); errata).
+
+Equations of motion::
+
+    m_u ẍ_u = (F_s1 + F_s2) − (F_t1 + F_t2 + F_t3 + F_t4)                       (37)
+    J_u θ̈_u = [S (F_s1 − F_s2) + T (F_t3 − F_t2) + (T+A)(F_t4 − F_t1)] cos θ_u   (38)
+    m_s ẍ_s = −(F_s1 + F_s2) + F_h − F_af                                         (39) + reaction
+    J_s θ̈_s = [S (F_s2 − F_s1) + a₁ (F_h − F_af)] cos θ_s                         (40) + reaction
+    m_h ẍ_h = −F_h + F_af                                                          (41) + F_af, as (34)
+
+Servo-hydraulic actuator, eqs. (35)–(36) in Fialho & Balas' lumped form
+(``α = 4β_e/V_t``, ``β = αC_tp``, ``γ = αC_d w/√ρ``)::
+
+    Ṗ_L = −β P_L − α A (ẋ_h − ż_f) + γ x_v sgn(Δp) √|Δp|,   Δp = P_s − sgn(x_v) P_L
+    ẋ_v = (u − x_v)/τ,   |u| ≤ x_v,max
+
+where ``ż_f`` is the cab-floor velocity under the seat. Two additions keep the actuator
+physical: the spool command is saturated at the spool travel (so ``|x_v| ≤ x_v,max``), and an
+ideal cross-port relief valve holds ``|P_L| ≤ P_relief`` (below ``P_s``, so ``Δp > 0`` and the
+square root stays real). The relief valve is a projection applied after each integrator
+substep (zero override pressure); the right-hand side itself uses the clipped pressure.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..params import TRUCK_PARAM_NAMES
+from .common import nonlinear_force, stage_hermite_table
+
+__all__ = [
+    "TRUCK_STATE_NAMES",
+    "TRUCK_OUTPUT_NAMES",
+    "N_TRUCK_STATE",
+    "truck_rhs",
+    "truck_outputs",
+    "truck_step",
+]
+
+TRUCK_STATE_NAMES = (
+    "x_u", "theta_u", "x_s", "theta_s", "x_h",
+    "xdot_u", "thetadot_u", "xdot_s", "thetadot_s", "xdot_h",
+    "load_pressure", "spool_position",
+)
+N_TRUCK_STATE = 12
+#: Rows of the ``out`` array a step writes (values at the end of the step).
+TRUCK_OUTPUT_NAMES = (
+    "seat_accel", "floor_pos", "floor_vel", "floor_accel", "actuator_force", "load_flow", "sprung_accel",
+)
+N_TRUCK_OUT = len(TRUCK_OUTPUT_NAMES)
+
+# Column indices into the packed parameter array (seat_env.params.pack_truck).
+(_MH, _KH1, _KH2, _CH1, _CH2, _A1, _MS, _MU, _JS, _JU, _S, _T, _AD,
+ _KS1, _KS2, _CS1, _CS2, _KT1, _KT2, _CT1, _CT2,
+ _AP, _PS, _ALPHA, _BETA, _GAMMA, _TAU, _XVMAX, _PREL) = range(len(TRUCK_PARAM_NAMES))
+
+
+@njit(inline="always", cache=True)
+def _eval(p, i, xu, thu, xs, ths, xh, vu, wu, vs, ws, vh, pl, xv, zl, zr, zld, zrd, u):
+    """Derivatives of the 12 states and the outputs, for env column ``i`` of params ``p``."""
+    # relief valve and spool stops (projection kept consistent inside the stages)
+    prel = p[_PREL, i]
+    pl = min(max(pl, -prel), prel)
+    xvm = p[_XVMAX, i]
+    xv = min(max(xv, -xvm), xvm)
+    u = min(max(u, -xvm), xvm)
+
+    su = math.sin(thu)
+    cu = math.cos(thu)
+    ss = math.sin(ths)
+    cs = math.cos(ths)
+    S = p[_S, i]
+    T = p[_T, i]
+    TA = T + p[_AD, i]
+    a1 = p[_A1, i]
+
+    # suspension deflections (chapter: d_s1, d_s2) and rates
+    rel = xs - xu
+    rel_d = vs - vu
+    roll = S * (ss - su)
+    roll_d = S * (cs * ws - cu * wu)
+    ks1, ks2, cs1, cs2 = p[_KS1, i], p[_KS2, i], p[_CS1, i], p[_CS2, i]
+    fs1 = nonlinear_force(ks1, ks2, cs1, cs2, rel + roll, rel_d + roll_d)
+    fs2 = nonlinear_force(ks1, ks2, cs1, cs2, rel - roll, rel_d - roll_d)
+
+    # tire deflections with the road under each track (addition)
+    kt1, kt2, ct1, ct2 = p[_KT1, i], p[_KT2, i], p[_CT1, i], p[_CT2, i]
+    ft1 = nonlinear_force(kt1, kt2, ct1, ct2, xu + TA * su - zl, vu + TA * cu * wu - zld)
+    ft2 = nonlinear_force(kt1, kt2, ct1, ct2, xu + T * su - zl, vu + T * cu * wu - zld)
+    ft3 = nonlinear_force(kt1, kt2, ct1, ct2, xu - T * su - zr, vu - T * cu * wu - zrd)
+    ft4 = nonlinear_force(kt1, kt2, ct1, ct2, xu - TA * su - zr, vu - TA * cu * wu - zrd)
+
+    # seat on the cab floor at lateral offset a1
+    zf = xs + a1 * ss
+    vf = vs + a1 * cs * ws
+    fh = nonlinear_force(p[_KH1, i], p[_KH2, i], p[_CH1, i], p[_CH2, i], xh - zf, vh - vf)
+    faf = p[_AP, i] * pl
+
+    au = ((fs1 + fs2) - (ft1 + ft2 + ft3 + ft4)) / p[_MU, i]
+    alu = (S * (fs1 - fs2) + T * (ft3 - ft2) + TA * (ft4 - ft1)) * cu / p[_JU, i]
+    as_ = (-(fs1 + fs2) + fh - faf) / p[_MS, i]
+    als = (S * (fs2 - fs1) + a1 * (fh - faf)) * cs / p[_JS, i]
+    ah = (faf - fh) / p[_MH, i]
+
+    # valve flow, eq. (36): sgn(Δp)·√|Δp| with Δp = P_s − sgn(x_v) P_L
+    dp = p[_PS, i] - math.copysign(1.0, xv) * pl
+    root = math.copysign(math.sqrt(abs(dp)), dp)
+    valve = p[_GAMMA, i] * xv * root
+    dpl = -p[_BETA, i] * pl - p[_ALPHA, i] * p[_AP, i] * (vh - vf) + valve
+    dxv = (u - xv) / p[_TAU, i]
+
+    floor_a = as_ + a1 * (cs * als - ss * ws * ws)
+    load_flow = valve / p[_ALPHA, i]
+    return (vu, wu, vs, ws, vh, au, alu, as_, als, ah, dpl, dxv,
+            ah, zf, vf, floor_a, faf, load_flow, as_)
+
+
+@njit(cache=True)
+def truck_rhs(state, params, road_z, road_zdot, spool_cmd):
+    """Pure right-hand side over a batch: ``dstate/dt`` of shape (12, N).
+
+    Parameters
+    ----------
+    state : (12, N) array, rows as ``TRUCK_STATE_NAMES``.
+    params : (P, N) array packed by :func:`seat_env.params.pack_truck`.
+    road_z, road_zdot : (2, N) arrays, road displacement (m) and its rate (m/s) under the left
+        (row 0) and right (row 1) tracks.
+    spool_cmd : (N,) spool position command ``u`` (m), saturated at the spool travel.
+    """
+    n = state.shape[1]
+    out = np.empty((N_TRUCK_STATE, n))
+    for i in range(n):
+        r = _eval(params, i, state[0, i], state[1, i], state[2, i], state[3, i], state[4, i],
+                  state[5, i], state[6, i], state[7, i], state[8, i], state[9, i],
+                  state[10, i], state[11, i], road_z[0, i], road_z[1, i],
+                  road_zdot[0, i], road_zdot[1, i], spool_cmd[i])
+        for k in range(N_TRUCK_STATE):
+            out[k, i] = r[k]
+    return out
+
+
+@njit(cache=True)
+def truck_outputs(state, params, road_z, road_zdot):
+    """Outputs of shape (7, N), rows as ``TRUCK_OUTPUT_NAMES``, at the given state and road."""
+    n = state.shape[1]
+    out = np.empty((N_TRUCK_OUT, n))
+    for i in range(n):
+        r = _eval(params, i, state[0, i], state[1, i], state[2, i], state[3, i], state[4, i],
+                  state[5, i], state[6, i], state[7, i], state[8, i], state[9, i],
+                  state[10, i], state[11, i], road_z[0, i], road_z[1, i],
+                  road_zdot[0, i], road_zdot[1, i], 0.0)
+        for k in range(N_TRUCK_OUT):
+            out[k, i] = r[N_TRUCK_STATE + k]
+    return out
+
+
+_BLOCK = 64
+
+
+def _make_step(parallel: bool):
+    def step(state, params, road0, road1, spool_cmd, dt, n_sub, herm, out):
+        n = state.shape[1]
+        h = dt / n_sub
+        nblk = (n + _BLOCK - 1) // _BLOCK
+        for b in prange(nblk):
+            i0 = b * _BLOCK
+            nb = min(n, i0 + _BLOCK) - i0
+            y = np.empty((N_TRUCK_STATE, nb))
+            yt = np.empty((N_TRUCK_STATE, nb))
+            acc = np.empty((N_TRUCK_STATE, nb))
+            for k in range(N_TRUCK_STATE):
+                for j in range(nb):
+                    y[k, j] = state[k, i0 + j]
+            for sub in range(n_sub):
+                for stage in range(4):
+                    node = 0 if stage == 0 else (1 if stage < 3 else 2)
+                    wz = herm[sub, node, 0]
+                    wd = herm[sub, node, 1]
+                    wgt = 1.0 if (stage == 0 or stage == 3) else 2.0
+                    nxt = 0.5 * h if stage < 2 else h
+                    src = y if stage == 0 else yt
+                    for j in range(nb):
+                        i = i0 + j
+                        zl = wz[0] * road0[0, i] + wz[1] * road0[2, i] + wz[2] * road1[0, i] + wz[3] * road1[2, i]
+                        zr = wz[0] * road0[1, i] + wz[1] * road0[3, i] + wz[2] * road1[1, i] + wz[3] * road1[3, i]
+                        zld = wd[0] * road0[0, i] + wd[1] * road0[2, i] + wd[2] * road1[0, i] + wd[3] * road1[2, i]
+                        zrd = wd[0] * road0[1, i] + wd[1] * road0[3, i] + wd[2] * road1[1, i] + wd[3] * road1[3, i]
+                        r = _eval(params, i, src[0, j], src[1, j], src[2, j], src[3, j], src[4, j],
+                                  src[5, j], src[6, j], src[7, j], src[8, j], src[9, j],
+                                  src[10, j], src[11, j], zl, zr, zld, zrd, spool_cmd[i])
+                        for k in range(N_TRUCK_STATE):
+                            if stage == 0:
+                                acc[k, j] = r[k]
+                            else:
+                                acc[k, j] += wgt * r[k]
+                            if stage < 3:
+                                yt[k, j] = y[k, j] + nxt * r[k]
+                for j in range(nb):
+                    for k in range(N_TRUCK_STATE):
+                        y[k, j] += (h / 6.0) * acc[k, j]
+                    prel = params[_PREL, i0 + j]
+                    y[10, j] = min(max(y[10, j], -prel), prel)
+                    xvm = params[_XVMAX, i0 + j]
+                    y[11, j] = min(max(y[11, j], -xvm), xvm)
+            for j in range(nb):
+                i = i0 + j
+                r = _eval(params, i, y[0, j], y[1, j], y[2, j], y[3, j], y[4, j],
+                          y[5, j], y[6, j], y[7, j], y[8, j], y[9, j], y[10, j], y[11, j],
+                          road1[0, i], road1[1, i], road1[2, i], road1[3, i], spool_cmd[i])
+                for k in range(N_TRUCK_STATE):
+                    state[k, i] = y[k, j]
+                for k in range(N_TRUCK_OUT):
+                    out[k, i] = r[N_TRUCK_STATE + k]
+
+    return step
+
+
+_truck_step_serial = njit(cache=True)(_make_step(False))
+_truck_step_parallel = njit(cache=True, parallel=True)(_make_step(True))
+_PARALLEL_MIN_N = 256
+_HERM_CACHE: dict[tuple[int, float], np.ndarray] = {}
+
+
+def hermite_table(n_sub: int, dt: float) -> np.ndarray:
+    key = (int(n_sub), float(dt))
+    table = _HERM_CACHE.get(key)
+    if table is None:
+        table = _HERM_CACHE[key] = stage_hermite_table(n_sub, dt)
+    return table
+
+
+def truck_step(state, params, road0, road1, spool_cmd, dt, n_sub, out=None):
+    """Advance a batch of trucks by one control period ``dt`` (s), in place.
+
+    RK4 with ``n_sub`` equal substeps; the spool command (m) is held over the period
+    (zero-order hold); the road knots ``road0``/``road1`` — (4, N) arrays of
+    ``(z_L, z_R, ż_L, ż_R)`` at the start and end of the period — are interpolated by cubic
+    Hermite at every stage. After each substep the relief valve and spool stops are applied.
+    ``out`` (7, N), if given, receives ``TRUCK_OUTPUT_NAMES`` at the end of the period.
+    Single envs are the case N = 1 of the same kernel.
+    """
+    if out is None:
+        out = np.empty((N_TRUCK_OUT, state.shape[1]))
+    herm = hermite_table(n_sub, dt)
+    kernel = _truck_step_parallel if state.shape[1] >= _PARALLEL_MIN_N else _truck_step_serial
+    kernel(state, params, road0, road1, spool_cmd, float(dt), int(n_sub), herm, out)
+    return out
