@@ -1,3 +1,15 @@
-"""seat_env: a Gymnasium benchmark for robust and learned control of a heavy-truck driver's seat."""
+"""seat_env: a Gymnasium benchmark for robust and learned control of a heavy-truck driver's seat.
+
+``import seat_env`` registers the tasks ``SeatEnv/PaperSeat-v0``, ``SeatEnv/TruckSeat-v0``,
+``SeatEnv/TruckSeatRandom-v0``, ``SeatEnv/TruckSeatRoad-v0`` and ``SeatEnv/TruckSeatBump-v0``.
+"""
 
 __version__ = "0.1.0"
+
+from .envs import TASK_IDS, SeatEnv, SeatVectorEnv, register_envs  # noqa: E402
+from .params import HydraulicParams, ModelParams, SeatParams, TruckParams  # noqa: E402
+
+register_envs()
+
+__all__ = ["__version__", "TASK_IDS", "SeatEnv", "SeatVectorEnv", "ModelParams", "SeatParams",
+           "TruckParams", "HydraulicParams"]

@@ -1,0 +1,122 @@
+"""Shared base classes and argument checks for the excitation library.
+
+Nothing here imports from other parts of :mod:`seat_env` (the excitation library is
+self-contained: numpy/scipy only).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Excitation", "Reference"]
+
+
+# --------------------------------------------------------------------------- checks
+def check_finite(name: str, value: Any) -> float:
+    """Return ``value`` as a float; raise ``ValueError`` naming ``name`` if it is not finite."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+def check_positive(name: str, value: Any) -> float:
+    """Return ``value`` as a float; raise ``ValueError`` naming ``name`` unless finite and > 0."""
+    v = check_finite(name, value)
+    if v <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+    return v
+
+
+def check_nonnegative(name: str, value: Any) -> float:
+    """Return ``value`` as a float; raise ``ValueError`` naming ``name`` unless finite and >= 0."""
+    v = check_finite(name, value)
+    if v < 0.0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+    return v
+
+
+def check_n_envs(value: Any) -> int:
+    """Validate the number of parallel environments (an int >= 1)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"n_envs must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def as_time(t: Any) -> np.ndarray:
+    """Return ``t`` as a 1-D float64 array (a scalar becomes shape (1,)); raise on bad shape/values."""
+    arr = np.atleast_1d(np.asarray(t, dtype=np.float64))
+    if arr.ndim != 1:
+        raise ValueError(f"t must have shape (N,), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("t must be finite")
+    return arr
+
+
+# ---------------------------------------------------------------------- base classes
+class Excitation:
+    """Base class of every excitation (batched-first interface).
+
+    Attributes
+    ----------
+    n_tracks : int
+        1 for a prescribed sprung-mass (cab-floor) displacement (seat-only model); 2 for road
+        displacements under the left and right tires (truck model), row 0 = left, row 1 = right.
+    n_envs : int
+        Number of parallel environments, fixed at construction.
+
+    Methods
+    -------
+    sample(t) -> (z, z_dot)
+        ``t`` has shape (N,) [s]; ``z`` [m] and ``z_dot`` [m/s] have shape (n_tracks, N), float64.
+        ``z_dot`` is the exact derivative of ``z`` (the integrator interpolates between control
+        steps with cubic Hermite polynomials built from these knot values).
+    frequency_hz(t) -> ndarray (N,)
+        Instantaneous excitation frequency [Hz] where a sweep drives it, NaN otherwise.
+    resample(index, rng) -> None
+        Draw a new random realisation for environment ``index``; deterministic excitations do
+        nothing.
+    """
+
+    n_tracks: int = 1
+
+    def __init__(self, n_envs: int = 1) -> None:
+        self.n_envs = check_n_envs(n_envs)
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+        raise NotImplementedError
+
+    def frequency_hz(self, t: np.ndarray) -> np.ndarray:
+        """No sweep drives this excitation: NaN for every time."""
+        return np.full(as_time(t).shape, np.nan)
+
+    def resample(self, index: int, rng: np.random.Generator) -> None:
+        """Deterministic excitation: nothing to draw (``index`` is still range-checked)."""
+        self._check_index(index)
+
+    def _check_index(self, index: int) -> int:
+        if isinstance(index, bool) or not isinstance(index, (int, np.integer)):
+            raise ValueError(f"index must be an integer, got {index!r}")
+        if not 0 <= index < self.n_envs:
+            raise ValueError(f"index must be in [0, {self.n_envs}), got {index}")
+        return int(index)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(n_tracks={self.n_tracks}, n_envs={self.n_envs})"
+
+
+class Reference:
+    """Base class of desired seat motions ``x_hd(t)`` (not an excitation).
+
+    ``sample(t)`` with ``t`` of shape (N,) [s] returns ``(x_hd, xdot_hd, xddot_hd)``, each of shape
+    (N,), float64, in m, m/s and m/s².
+    """
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
+        raise NotImplementedError

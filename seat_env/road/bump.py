@@ -1,0 +1,74 @@
+"""A single discrete road event: a half-cosine bump or pothole."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._base import Excitation, as_time, check_finite, check_nonnegative, check_positive
+
+__all__ = ["Bump"]
+
+_TRACKS = ("both", "left", "right")
+
+
+class Bump(Excitation):
+    """A (1 − cos) bump (``height > 0``) or pothole (``height < 0``) under the tires, ``n_tracks = 2``.
+
+    With ``s = speed·(t − t_start)`` the distance travelled onto the bump [m],
+
+        ``z(s) = (h/2)(1 − cos(2π s / L))`` for ``0 ≤ s ≤ L``, else 0,
+        ``ż = speed · (h/2)(2π/L) sin(2π s / L)``,
+
+    the usual "(1 − cos)" single-event profile of ride and shock studies. It is C¹ (zero slope at
+    both ends) and analytic, so ``ż`` is exact.
+
+    Parameters
+    ----------
+    height : float
+        Peak height ``h`` [m]; negative for a pothole; default 0.05 m.
+    length : float
+        Length ``L`` of the event along the road [m] (> 0); default 0.5 m.
+    speed : float
+        Vehicle speed [m/s] (> 0); default 10 m/s (so the event lasts 0.05 s, a ~20 Hz pulse).
+    t_start : float
+        Time the tires reach the start of the bump [s] (≥ 0); default 1 s (after the initial
+        transient). The front axle only — the 5-DOF model has one axle.
+    tracks : {"both", "left", "right"}
+        Which tires see the event; "left" (or "right") excites roll.
+    n_envs : int
+    """
+
+    n_tracks = 2
+
+    def __init__(self, height: float = 0.05, length: float = 0.5, speed: float = 10.0,
+                 t_start: float = 1.0, tracks: str = "both", n_envs: int = 1) -> None:
+        super().__init__(n_envs)
+        self.height = check_finite("height", height)
+        self.length = check_positive("length", length)
+        self.speed = check_positive("speed", speed)
+        self.t_start = check_nonnegative("t_start", t_start)
+        if tracks not in _TRACKS:
+            raise ValueError(f"tracks must be one of {_TRACKS}, got {tracks!r}")
+        self.tracks = tracks
+        self._mask = np.array([[tracks in ("both", "left")], [tracks in ("both", "right")]],
+                              dtype=np.float64)
+
+    @property
+    def duration(self) -> float:
+        """Time spent on the event, ``L / speed`` [s]."""
+        return self.length / self.speed
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(z, ż)`` of shape (2, N) [m, m/s]: row 0 left, row 1 right."""
+        t = as_time(t)
+        s = self.speed * (t - self.t_start)
+        on = (s >= 0.0) & (s <= self.length)
+        k = 2.0 * np.pi / self.length
+        half = 0.5 * self.height
+        z = np.where(on, half * (1.0 - np.cos(k * s)), 0.0)
+        z_dot = np.where(on, half * k * self.speed * np.sin(k * s), 0.0)
+        return self._mask * z, self._mask * z_dot
+
+    def __repr__(self) -> str:
+        return (f"Bump(height={self.height!r}, length={self.length!r}, speed={self.speed!r}, "
+                f"t_start={self.t_start!r}, tracks={self.tracks!r}, n_envs={self.n_envs})")

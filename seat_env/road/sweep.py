@@ -1,0 +1,193 @@
+"""The chapter's road-frequency sweep (Happawana 2011, section 4.2).
+
+The chapter drives the sprung mass with ``x_s = A sin(ω t)``, ``ω(t) = 2π(0.1 + |9.9 sin 2πt|)``
+rad/s, ``A = 0.3 m``, "in order to vary the sprung mass frequency from 0.1 to 10 Hz". Taken
+literally, ``sin(ω(t)·t)`` has instantaneous angular frequency ``d(ωt)/dt = ω + t·ω̇``, which grows
+without bound with ``t`` (hundreds of Hz after a few seconds; see ``docs/excitation.md`` and the
+project errata, "The road-frequency sweep"). The physically meaningful reading integrates the
+phase, ``Φ̇ = ω(t)``, so the instantaneous frequency is exactly ``ω(t)/2π ∈ [0.1, 10] Hz``. That is
+the default (``mode="integrated"``); the literal form is kept as ``mode="literal"``, a
+reproduction mode that is physically wrong.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._base import Excitation, as_time, check_finite
+
+__all__ = [
+    "sweep_frequency_hz",
+    "sweep_angular_frequency",
+    "sweep_angular_frequency_rate",
+    "sweep_phase",
+    "SprungMassSweep",
+    "RoadSweep",
+]
+
+# Chapter section 4.2: ω = 2π(F0 + |F1 sin 2π t / T0|), F0 = 0.1 Hz, F1 = 9.9 Hz, T0 = 1 s.
+_F0_HZ = 0.1
+_F1_HZ = 9.9
+_TWO_PI = 2.0 * np.pi
+
+_MODES = ("integrated", "literal")
+
+
+def sweep_frequency_hz(t: np.ndarray) -> np.ndarray:
+    """Sweep frequency ``f(t) = 0.1 + 9.9|sin 2πt|`` [Hz] (chapter section 4.2, ``ω = 2πf``).
+
+    ``t`` in s; returns an array of the same shape, in [0.1, 10] Hz.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    return _F0_HZ + _F1_HZ * np.abs(np.sin(_TWO_PI * t))
+
+
+def sweep_angular_frequency(t: np.ndarray) -> np.ndarray:
+    """Sweep angular frequency ``ω(t) = 2π(0.1 + |9.9 sin 2πt|)`` [rad/s] (chapter section 4.2)."""
+    return _TWO_PI * sweep_frequency_hz(t)
+
+
+def sweep_angular_frequency_rate(t: np.ndarray) -> np.ndarray:
+    """Time derivative ``ω̇(t)`` [rad/s²] of :func:`sweep_angular_frequency`.
+
+    ``ω̇ = 2π·9.9·2π cos(2πt)·sgn(sin 2πt)``. It is piecewise smooth: it jumps sign at the kinks of
+    ``|sin 2πt|`` (``t = k/2``), where ``np.sign`` returns 0, i.e. the mean of the two one-sided
+    values (the value a central difference converges to).
+    """
+    t = np.asarray(t, dtype=np.float64)
+    arg = _TWO_PI * t
+    return _TWO_PI * _F1_HZ * _TWO_PI * np.cos(arg) * np.sign(np.sin(arg))
+
+
+def _int_abs_sin(t: np.ndarray) -> np.ndarray:
+    """Closed form of ``∫₀ᵗ |sin 2πτ| dτ`` [s].
+
+    ``|sin 2πτ|`` has period 1/2 and each half-period contributes ``∫₀^{1/2} sin 2πτ dτ = 1/π``;
+    with ``m = floor(2t)``, ``r = t − m/2 ∈ [0, 1/2)`` the remainder is ``(1 − cos 2πr)/(2π)``.
+    The integrand is even, so the integral is odd in ``t`` (used for t < 0).
+    """
+    a = np.abs(t)
+    m = np.floor(2.0 * a)
+    r = a - 0.5 * m
+    return np.sign(t) * (m / np.pi + (1.0 - np.cos(_TWO_PI * r)) / _TWO_PI)
+
+
+def sweep_phase(t: np.ndarray) -> np.ndarray:
+    """Integrated sweep phase ``Φ(t) = ∫₀ᵗ ω(τ) dτ`` [rad], exact closed form.
+
+    ``Φ(t) = 2π(0.1 t + 9.9 ∫₀ᵗ |sin 2πτ| dτ)`` (chapter section 4.2 ``ω(t)``, integrated as in the
+    project errata, "The road-frequency sweep"), so ``Φ̇ = ω(t)`` and the instantaneous frequency
+    ``Φ̇/2π`` is exactly :func:`sweep_frequency_hz`.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    return _TWO_PI * (_F0_HZ * t + _F1_HZ * _int_abs_sin(t))
+
+
+def _check_mode(mode: str) -> str:
+    if mode not in _MODES:
+        raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
+    return mode
+
+
+def _phase_and_rate(t: np.ndarray, mode: str) -> tuple[np.ndarray, np.ndarray]:
+    """Phase [rad] and its exact time derivative [rad/s] for the given sweep mode."""
+    omega = sweep_angular_frequency(t)
+    if mode == "integrated":
+        return sweep_phase(t), omega
+    # Literal chapter form sin(ω(t)·t): d(ωt)/dt = ω + t·ω̇ (the term that makes it wrong).
+    return omega * t, omega + t * sweep_angular_frequency_rate(t)
+
+
+class _SweepBase(Excitation):
+    def __init__(self, amplitude: float, mode: str, n_envs: int) -> None:
+        super().__init__(n_envs)
+        self.amplitude = check_finite("amplitude", amplitude)
+        self.mode = _check_mode(mode)
+
+    def frequency_hz(self, t: np.ndarray) -> np.ndarray:
+        """Nominal sweep frequency ``ω(t)/2π`` [Hz] (what the chapter's controller is fed).
+
+        In ``mode="integrated"`` this is also the true instantaneous frequency. In
+        ``mode="literal"`` the signal's true instantaneous frequency is
+        :meth:`instantaneous_frequency_hz` instead.
+        """
+        return sweep_frequency_hz(as_time(t))
+
+    def instantaneous_frequency_hz(self, t: np.ndarray) -> np.ndarray:
+        """True instantaneous frequency of the signal, ``(dphase/dt)/2π`` [Hz]."""
+        return _phase_and_rate(as_time(t), self.mode)[1] / _TWO_PI
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(amplitude={self.amplitude!r}, mode={self.mode!r}, "
+                f"n_envs={self.n_envs})")
+
+
+class SprungMassSweep(_SweepBase):
+    """Prescribed sprung-mass (cab-floor) displacement for the seat-only model, ``n_tracks = 1``.
+
+    ``x_s = A sin Φ(t)`` (``mode="integrated"``, default, ``Φ̇ = ω(t)``) or the chapter's literal
+    ``x_s = A sin(ω(t)·t)`` (``mode="literal"``: a reproduction mode only, physically wrong — its
+    instantaneous frequency ``(ω + tω̇)/2π`` reaches hundreds of Hz).
+
+    Parameters
+    ----------
+    amplitude : float
+        ``A`` [m]. Default 0.3 m, the chapter's value (section 4.2, ``x_s ∈ [−0.3, 0.3] m``). Note
+        that 0.3 m at 10 Hz is a sprung-mass acceleration of about 120 g (project errata,
+        "Amplitude"); it is kept as the default only because it is the chapter's seat-only example.
+    mode : {"integrated", "literal"}
+    n_envs : int
+        Number of parallel environments (the signal is the same for all; each is sampled at its
+        own time).
+    """
+
+    n_tracks = 1
+
+    def __init__(self, amplitude: float = 0.3, mode: str = "integrated", n_envs: int = 1) -> None:
+        super().__init__(amplitude, mode, n_envs)
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(x_s, ẋ_s)`` of shape (1, N) [m, m/s] at times ``t`` of shape (N,) [s]."""
+        t = as_time(t)
+        phase, rate = _phase_and_rate(t, self.mode)
+        z = self.amplitude * np.sin(phase)
+        z_dot = self.amplitude * np.cos(phase) * rate
+        return z[None, :], z_dot[None, :]
+
+
+class RoadSweep(_SweepBase):
+    """The chapter's sweep as road displacements under the left and right tires, ``n_tracks = 2``.
+
+    Left ``z_L = A sin Φ(t)``, right ``z_R = A sin(Φ(t) − right_phase)`` (``Φ`` as in
+    :class:`SprungMassSweep`, integrated by default), so for ``right_phase ≠ 0`` roll is excited as
+    well as bounce. This is the project's reading of errata "The tires have no road input": the
+    chapter's sweep moved from the sprung mass to the tires.
+
+    Parameters
+    ----------
+    amplitude : float
+        ``A`` [m]. Default 0.01 m: the chapter's 0.3 m at 10 Hz would be a road acceleration of
+        ~120 g (``Aω² = 0.3·(2π·10)² ≈ 1180 m/s²``); 0.01 m gives ≈ 4 g at 10 Hz and 4 mm/s² at
+        0.1 Hz. A tunable parameter — it may be retuned after simulating the passive truck.
+    right_phase : float
+        Phase lag of the right track [rad]. Default π/2: bounce and roll equally excited
+        (0 gives pure bounce, π pure roll).
+    mode : {"integrated", "literal"}
+    n_envs : int
+    """
+
+    n_tracks = 2
+
+    def __init__(self, amplitude: float = 0.01, right_phase: float = np.pi / 2,
+                 mode: str = "integrated", n_envs: int = 1) -> None:
+        super().__init__(amplitude, mode, n_envs)
+        self.right_phase = check_finite("right_phase", right_phase)
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(z, ż)`` of shape (2, N) [m, m/s]: row 0 left, row 1 right."""
+        t = as_time(t)
+        phase, rate = _phase_and_rate(t, self.mode)
+        ph = np.stack((phase, phase - self.right_phase))
+        z = self.amplitude * np.sin(ph)
+        z_dot = self.amplitude * np.cos(ph) * rate
+        return z, z_dot
