@@ -30,7 +30,8 @@ class SeatVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, task: str = "TruckSeat", autoreset_mode: str | AutoresetMode = "next_step",
                  render_mode: str | None = None, **kwargs: Any):
-        mode = AutoresetMode(autoreset_mode) if not isinstance(autoreset_mode, AutoresetMode) else autoreset_mode
+        names = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+        mode = names.get(autoreset_mode, autoreset_mode) if isinstance(autoreset_mode, str) else autoreset_mode
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError(f"autoreset_mode must be 'next_step' or 'same_step', got {autoreset_mode!r}")
         if render_mode is not None:
