@@ -246,8 +246,12 @@ def parameter_table(params: ModelParams | None = None) -> list[dict[str, Any]]:
 #: ``(group, field): (kind, low, high)`` with kind ``"abs"`` (SI values) or ``"rel"`` (factors on
 #: the nominal value). Reasons: the driver-plus-seat mass spans the chapter's bounds
 #: (sec. 4.2); seat, suspension and tire stiffness ±20/±20/±10 % (wear, load, tire pressure);
-#: damping ±30 % (temperature, wear); effective bulk modulus ±30 % (entrained air and oil
-#: temperature, the usual dominant hydraulic uncertainty); leakage ×0.5–2 (wear).
+#: damping ±30 % (temperature, wear); effective bulk modulus ``β_e`` ±30 % (entrained air and
+#: oil temperature, the usual dominant hydraulic uncertainty); leakage ``C_tp`` ×0.5–2 (wear).
+#: The two hydraulic entries are factors on physical quantities inside the lumped
+#: coefficients: ``α = 4β_e/V_t``, ``β = αC_tp`` and ``γ = αC_d w/√ρ`` all carry ``β_e``, so a
+#: bulk-modulus factor scales ``α``, ``β`` and ``γ`` together (the valve's flow does not
+#: change), and the leakage factor scales ``β`` alone.
 RANDOMIZATION: dict[tuple[str, str], tuple[str, float, float]] = {
     ("seat", "mass"): ("abs", 50.0, 100.0),
     ("seat", "k1"): ("rel", 0.8, 1.2),
@@ -256,21 +260,21 @@ RANDOMIZATION: dict[tuple[str, str], tuple[str, float, float]] = {
     ("truck", "suspension_c1"): ("rel", 0.7, 1.3),
     ("truck", "tire_k1"): ("rel", 0.9, 1.1),
     ("truck", "tire_c1"): ("rel", 0.7, 1.3),
-    ("hydraulic", "alpha"): ("rel", 0.7, 1.3),
-    ("hydraulic", "beta"): ("rel", 0.5, 2.0),
+    ("hydraulic", "bulk_modulus_factor"): ("rel", 0.7, 1.3),
+    ("hydraulic", "leakage_factor"): ("rel", 0.5, 2.0),
 }
 
 _PACKED_NAME = {
     ("seat", "mass"): "m_h", ("seat", "k1"): "k_h1", ("seat", "c1"): "c_h1",
     ("truck", "suspension_k1"): "k_s1", ("truck", "suspension_c1"): "c_s1",
     ("truck", "tire_k1"): "k_t1", ("truck", "tire_c1"): "c_t1",
-    ("hydraulic", "alpha"): "alpha", ("hydraulic", "beta"): "beta",
 }
+_FACTORS = {("hydraulic", "bulk_modulus_factor"), ("hydraulic", "leakage_factor")}
 
 
 def _bounds(base: ModelParams, key: tuple[str, str], spec: tuple[str, float, float]) -> tuple[float, float]:
     kind, lo, hi = spec
-    if kind == "abs":
+    if kind == "abs" or key in _FACTORS:
         return lo, hi
     nominal = getattr(getattr(base, key[0]), key[1])
     return lo * nominal, hi * nominal
@@ -278,10 +282,23 @@ def _bounds(base: ModelParams, key: tuple[str, str], spec: tuple[str, float, flo
 
 def randomization_box(base: ModelParams | None = None,
                       spec: dict[tuple[str, str], tuple[str, float, float]] | None = None) -> dict[str, tuple[float, float]]:
-    """The randomisation box as packed kernel names -> (low, high) SI values."""
+    """The randomisation box as packed kernel names -> (low, high) SI values.
+
+    The hydraulic factors map onto ``alpha``, ``gamma`` (bulk modulus) and ``beta`` (bulk
+    modulus × leakage); their box is the product of the factor ranges.
+    """
     base = base or ModelParams()
     spec = RANDOMIZATION if spec is None else spec
-    return {_PACKED_NAME[k]: _bounds(base, k, v) for k, v in spec.items()}
+    box = {_PACKED_NAME[k]: _bounds(base, k, v) for k, v in spec.items() if k not in _FACTORS}
+    h = base.hydraulic
+    fb = _bounds(base, ("hydraulic", "bulk_modulus_factor"), spec.get(("hydraulic", "bulk_modulus_factor"), ("rel", 1.0, 1.0)))
+    fl = _bounds(base, ("hydraulic", "leakage_factor"), spec.get(("hydraulic", "leakage_factor"), ("rel", 1.0, 1.0)))
+    if fb != (1.0, 1.0):
+        box["alpha"] = (h.alpha * fb[0], h.alpha * fb[1])
+        box["gamma"] = (h.gamma * fb[0], h.gamma * fb[1])
+    if fb != (1.0, 1.0) or fl != (1.0, 1.0):
+        box["beta"] = (h.beta * fb[0] * fl[0], h.beta * fb[1] * fl[1])
+    return box
 
 
 def sample_params(base: ModelParams, rng: np.random.Generator,
@@ -289,9 +306,29 @@ def sample_params(base: ModelParams, rng: np.random.Generator,
     """One uniform draw from the randomisation box around ``base`` (validated)."""
     spec = RANDOMIZATION if spec is None else spec
     groups: dict[str, dict[str, float]] = {"seat": {}, "truck": {}, "hydraulic": {}}
+    factors = {"bulk_modulus_factor": 1.0, "leakage_factor": 1.0}
     for key, v in spec.items():
         lo, hi = _bounds(base, key, v)
-        groups[key[0]][key[1]] = float(rng.uniform(lo, hi))
+        draw = float(rng.uniform(lo, hi))
+        if key in _FACTORS:
+            factors[key[1]] = draw
+        else:
+            groups[key[0]][key[1]] = draw
+    h = base.hydraulic
+    fb, fl = factors["bulk_modulus_factor"], factors["leakage_factor"]
+    if fb != 1.0 or fl != 1.0:
+        groups["hydraulic"].update(alpha=h.alpha * fb, gamma=h.gamma * fb, beta=h.beta * fb * fl)
     return ModelParams(seat=base.seat.replace(**groups["seat"]),
                        truck=base.truck.replace(**groups["truck"]),
                        hydraulic=base.hydraulic.replace(**groups["hydraulic"]))
+
+
+def randomization_bounds(base: ModelParams | None = None,
+                         spec: dict[tuple[str, str], tuple[str, float, float]] | None = None) -> dict[str, tuple[float, float]]:
+    """The randomisation ranges as ``"group.field" -> (low, high)`` (factors stay factors).
+
+    What ``nominal_params["bounds"]`` publishes to controllers on ``TruckSeatRandom``.
+    """
+    base = base or ModelParams()
+    spec = RANDOMIZATION if spec is None else spec
+    return {f"{g}.{n}": _bounds(base, (g, n), v) for (g, n), v in spec.items()}

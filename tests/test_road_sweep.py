@@ -92,13 +92,13 @@ def test_sprung_sweep_values_and_defaults():
 
 def test_road_sweep_tracks_and_roll():
     r = RoadSweep()
-    assert r.n_tracks == 2 and r.amplitude == 0.01 and r.right_phase == pytest.approx(np.pi / 2)
+    assert r.n_tracks == 2 and r.amplitude == 0.003 and r.right_phase == pytest.approx(np.pi / 2)
     t = np.linspace(0, 3, 301)
     z, _ = r.sample(t)
     ph = sweep_phase(t)
-    np.testing.assert_allclose(z[0], 0.01 * np.sin(ph))
-    np.testing.assert_allclose(z[1], 0.01 * np.sin(ph - np.pi / 2))
-    assert np.abs(z[0] - z[1]).max() > 0.01  # roll is excited
+    np.testing.assert_allclose(z[0], 0.003 * np.sin(ph))
+    np.testing.assert_allclose(z[1], 0.003 * np.sin(ph - np.pi / 2))
+    assert np.abs(z[0] - z[1]).max() > 0.003  # roll is excited
     z0, _ = RoadSweep(right_phase=0.0).sample(t)
     np.testing.assert_array_equal(z0[0], z0[1])
 

@@ -23,7 +23,7 @@ __all__ = ["TaskConfig", "TASK_DEFAULTS", "RewardWeights", "SensorNoise", "make_
 
 @dataclass(frozen=True)
 class RewardWeights:
-    """Weights of the per-step cost ``c``; the reward is ``exp(−c)`` (in (0, 1]).
+    """Weights of the per-step cost ``c``; the reward is ``exp(−min(c, 80))`` (in (0, 1]).
 
     ``c = tracking·(e/0.01 m)² + comfort·(a_wk/1 m/s²)² + chattering·(Δa)² + effort·(F/F_max)²``
 

@@ -18,7 +18,7 @@ import numpy as np
 from ..dynamics.seat_only import seat_only_step
 from ..dynamics.truck import N_TRUCK_STATE, TRUCK_OUTPUT_NAMES, truck_outputs, truck_step
 from ..metrics import CausalWeighting, EpisodeMetricsAccumulator
-from ..params import RANDOMIZATION, ModelParams, pack_seat_only, pack_truck, randomization_box, sample_params
+from ..params import RANDOMIZATION, ModelParams, pack_seat_only, pack_truck, randomization_bounds, sample_params
 from ..road import make_excitation, make_reference
 from .config import TaskConfig
 
@@ -27,6 +27,9 @@ __all__ = ["SeatSimulation", "TERMINATION_PENALTY", "observation_table", "DEFAUL
 #: Reward of the step on which an episode terminates early (all other rewards lie in (0, 1],
 #: so ending early never pays).
 TERMINATION_PENALTY = -1.0
+#: Cap of the per-step cost in the reward ``exp(-min(c, MAX_COST))`` ≥ 1.8e-35: without it
+#: ``exp(-c)`` underflows to 0 for errors above ~0.27 m (and float32 rewards below ~1e-38).
+MAX_COST = 80.0
 #: RK4 substeps per 1 ms period, from ``seat_env.dynamics.stiffness.substep_analysis`` (truck)
 #: and the seat-only model's slow poles (|λ| < 20 1/s): see docs/model.md.
 DEFAULT_SUBSTEPS = {"truck": 4, "seat_only": 1}
@@ -286,7 +289,8 @@ class SeatSimulation:
         c_chatter = w.chattering * d_action**2
         c_effort = w.effort * (force / self.force_limit) ** 2
         cost = c_track + c_comfort + c_chatter + c_effort
-        reward = np.exp(-cost)
+        # cost capped at MAX_COST so the reward stays > 0 (even as float32) for huge errors
+        reward = np.exp(-np.minimum(cost, MAX_COST))
 
         finite = np.isfinite(self.state).all(axis=0)
         displaced = np.abs(self.state[:5] if self.truck else self.state[:1]).max(axis=0)
@@ -305,9 +309,11 @@ class SeatSimulation:
         measured = np.stack([x_h, xdot_h, x_hd, xdot_hd, xddot_hd, floor_pos, floor_vel, self.floor_accel,
                              stroke, load_pressure, spool, a])
         self._write_obs(measured)
+        # 0 where no sweep drives the excitation (NaN would make equal infos compare unequal)
+        freq = np.nan_to_num(self.excitation.frequency_hz(t1), nan=0.0)
         info = dict(t=t1, x_h=x_h, x_hd=x_hd, tracking_error=error, seat_accel=seat_accel, x_s=floor_pos,
                     floor_accel=self.floor_accel, actuator_force=force, load_pressure=load_pressure,
-                    spool_position=spool, stroke=stroke, excitation_freq_hz=self.excitation.frequency_hz(t1),
+                    spool_position=spool, stroke=stroke, excitation_freq_hz=freq,
                     action_applied=command, action_clipped=clipped, end_stop=end_stop, nonphysical=nonphysical,
                     cost_tracking=c_track, cost_comfort=c_comfort, cost_chattering=c_chatter, cost_effort=c_effort)
         return reward, terminated, truncated, info
@@ -358,11 +364,7 @@ class SeatSimulation:
         m_es = math.sqrt(seat.mass_min * seat.mass_max)  # chapter sec. 4.2: m_hes = (m_min m_max)^1/2
         bounds = {"seat.mass": (seat.mass_min, seat.mass_max)}
         if cfg.randomize:
-            for (group, name), _ in RANDOMIZATION.items():
-                if (group, name) == ("seat", "mass"):
-                    continue
-                lo, hi = randomization_box(nom, {(group, name): RANDOMIZATION[(group, name)]}).popitem()[1]
-                bounds[f"{group}.{name}"] = (lo, hi)
+            bounds.update({k: v for k, v in randomization_bounds(nom).items() if k != "seat.mass"})
         info: dict[str, Any] = {
             "model": cfg.model,
             "dt": self.dt,

@@ -166,9 +166,11 @@ class RoadSweep(_SweepBase):
     Parameters
     ----------
     amplitude : float
-        ``A`` [m]. Default 0.01 m: the chapter's 0.3 m at 10 Hz would be a road acceleration of
-        ~120 g (``Aω² = 0.3·(2π·10)² ≈ 1180 m/s²``); 0.01 m gives ≈ 4 g at 10 Hz and 4 mm/s² at
-        0.1 Hz. A tunable parameter — it may be retuned after simulating the passive truck.
+        ``A`` [m]. Default 0.003 m: the chapter's 0.3 m at 10 Hz would be a road acceleration of
+        ~120 g (``Aω² = 0.3·(2π·10)² ≈ 1180 m/s²``). With 3 mm the default truck's cab floor under
+        the seat sees a ``W_k``-weighted RMS acceleration of about 1.8 m/s², the upper end of the
+        0.4–2.0 m/s² exposure range the chapter quotes for heavy-truck drivers (sec. 4), and the
+        passive seat's stroke stays within ±3 mm (limit ±0.1 m); see docs/model.md.
     right_phase : float
         Phase lag of the right track [rad]. Default π/2: bounce and roll equally excited
         (0 gives pure bounce, π pure roll).
@@ -178,7 +180,7 @@ class RoadSweep(_SweepBase):
 
     n_tracks = 2
 
-    def __init__(self, amplitude: float = 0.01, right_phase: float = np.pi / 2,
+    def __init__(self, amplitude: float = 0.003, right_phase: float = np.pi / 2,
                  mode: str = "integrated", n_envs: int = 1) -> None:
         super().__init__(amplitude, mode, n_envs)
         self.right_phase = check_finite("right_phase", right_phase)

@@ -1,0 +1,210 @@
+"""The ``seat-env`` command line: evaluate, compare, list, and the forwarding subcommands.
+
+::
+
+    seat-env list
+    seat-env evaluate --env SeatEnv/TruckSeat-v0 --policy smc_qft --episodes 10 --seed 10000 --out ev.jsonl
+    seat-env evaluate --env SeatEnv/TruckSeat-v0 --policy sb3:agent.zip --set seat_mass=100
+    seat-env compare --out compare_out            # quick suite (a few minutes)
+    seat-env compare --full --out compare_full    # full suite
+    seat-env qft example --json                   # -> baselines.qft.cli.main
+    seat-env reproduce ... | demo ... | train ... # -> train.reproduce / seat_env.demo / train.training
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import sys
+from typing import Any, Callable, Sequence
+
+__all__ = ["main", "parse_set"]
+
+#: Forwarding subcommands: name -> (module, help).
+FORWARD = {
+    "qft": ("baselines.qft.cli", "QFT design toolkit (forwards to baselines.qft.cli)"),
+    "reproduce": ("train.reproduce", "reproduce the chapter's figures (forwards to train.reproduce)"),
+    "demo": ("seat_env.demo", "interactive/animated demo (forwards to seat_env.demo)"),
+    "train": ("train.training", "train a learned agent (forwards to train.training)"),
+}
+
+
+def parse_set(items: Sequence[str] | None) -> dict[str, Any]:
+    """``["key=value", ...]`` → dict; values parsed as JSON when possible, else kept as strings."""
+    out: dict[str, Any] = {}
+    for item in items or ():
+        if "=" not in item:
+            raise ValueError(f"--set expects key=value, got {item!r}")
+        key, raw = item.split("=", 1)
+        key = key.strip()
+        if not key:
+            raise ValueError(f"--set expects key=value, got {item!r}")
+        try:
+            val = json.loads(raw)
+        except ValueError:
+            val = raw
+        out[key] = val
+    return out
+
+
+def _forward(name: str, argv: list[str]) -> int:
+    module, _ = FORWARD[name]
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        missing = exc.name or ""
+        if missing and (module == missing or module.startswith(missing + ".")):
+            print(f"seat-env {name}: {module} is not available in this installation ({exc})", file=sys.stderr)
+            return 2
+        print(f"seat-env {name}: {module} needs a missing package: {exc}", file=sys.stderr)
+        return 2
+    fn: Callable | None = getattr(mod, "main", None)
+    if fn is None:
+        print(f"seat-env {name}: {module} has no main(argv)", file=sys.stderr)
+        return 2
+    try:
+        rc = fn(argv)
+    except SystemExit as exc:  # argparse --help / usage errors of the forwarded tool
+        rc = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    return int(rc or 0)
+
+
+def _fmt(v: float) -> str:
+    return "—" if v is None or not math.isfinite(v) else f"{v:.4g}"
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from .compare import HEADLINE_METRICS, METRIC_UNITS
+    from .evaluate import evaluate, summarize
+
+    env_kwargs = parse_set(args.set)
+    env_id = args.env
+    if not env_id.startswith("SeatEnv/") and "/" not in env_id:
+        env_id = f"SeatEnv/{env_id}" + ("" if env_id.endswith("-v0") else "-v0")
+    try:
+        recs = evaluate(env_id, args.policy, args.episodes, args.seed, env_kwargs=env_kwargs, out=args.out,
+                        num_envs=args.num_envs, progress=not args.no_progress, algo=args.algo)
+    except KeyboardInterrupt:
+        print(f"seat-env evaluate: interrupted; finished episodes are in {args.out}" if args.out else
+              "seat-env evaluate: interrupted", file=sys.stderr)
+        return 130
+    stats = summarize(recs, HEADLINE_METRICS)
+    print(f"{env_id}  policy={args.policy}  episodes={len(recs)}  seeds={args.seed}..{args.seed + len(recs) - 1}"
+          + (f"  kwargs={json.dumps(env_kwargs)}" if env_kwargs else ""))
+    print("| metric | unit | mean | 95 % CI ± | n |")
+    print("| --- | --- | --- | --- | --- |")
+    for k, (m, h, n) in stats.items():
+        print(f"| {k} | {METRIC_UNITS.get(k, '')} | {_fmt(m)} | {_fmt(h)} | {n} |")
+    if args.out:
+        print(f"episodes written to {args.out}")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import rows_to_csv, run_compare
+    from .evaluate import to_jsonable
+
+    res = run_compare(args.out, full=args.full, episodes=args.episodes, tasks=args.tasks, policies=args.policies,
+                      masses=args.masses, episode_duration=args.episode_duration, fmt=args.format,
+                      plots=not args.no_plots, progress=not args.no_progress, num_envs=args.num_envs)
+    if args.format == "md":
+        print(res["markdown"])
+    elif args.format == "csv":
+        print(rows_to_csv(res["rows"]), end="")
+    else:
+        print(json.dumps(to_jsonable(res["rows"]), indent=1))
+    if args.out:
+        print(f"wrote {', '.join(str(p) for p in res['files'])}", file=sys.stderr)
+    return 0
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    import baselines
+    from seat_env.envs import TASK_IDS
+
+    from .compare import METRIC_DESCRIPTIONS, METRIC_UNITS, TASK_DESCRIPTIONS, learned_agents
+
+    what = args.what
+    if what in ("all", "tasks"):
+        print("Tasks:")
+        for env_id in TASK_IDS:
+            task = env_id.split("/", 1)[1].rsplit("-", 1)[0]
+            print(f"  {env_id:<28} {TASK_DESCRIPTIONS.get(task, '')}")
+    if what in ("all", "policies"):
+        print("Policies (baselines):")
+        for name in baselines.available():
+            doc = (type(baselines.make(name)).__doc__ or "").strip().splitlines()
+            print(f"  {name:<28} {doc[0] if doc else ''}")
+        agents = learned_agents()
+        print("Learned agents (learned:NAME):" + ("" if agents else " none shipped"))
+        for name in agents:
+            print(f"  learned:{name}")
+        print("  (any SB3 model: sb3:PATH.zip)")
+    if what in ("all", "metrics"):
+        print("Metrics:")
+        for name, unit in METRIC_UNITS.items():
+            print(f"  {name:<28} {unit:<9} {METRIC_DESCRIPTIONS.get(name, '')}")
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="seat-env", description="seat_env benchmark: evaluate and compare seat "
+                                 "controllers (see docs/evaluation.md)")
+    sub = ap.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
+
+    ev = sub.add_parser("evaluate", help="run a policy for N episodes; one JSON line per episode")
+    ev.add_argument("--env", required=True, help="task id, e.g. SeatEnv/TruckSeat-v0 (or TruckSeat)")
+    ev.add_argument("--policy", required=True,
+                    help="baseline name, sb3:PATH, learned:NAME or a path to an SB3 .zip (loading runs pickled "
+                         "code: only trusted files)")
+    ev.add_argument("--episodes", type=int, default=10)
+    ev.add_argument("--seed", type=int, default=10_000, help="seed of episode 0 (episode i: seed + i); "
+                    "evaluation seeds are >= 10000")
+    ev.add_argument("--out", default=None, metavar="FILE.jsonl")
+    ev.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="env kwarg (repeatable); VALUE parsed as JSON when possible, e.g. seat_mass=100")
+    ev.add_argument("--num-envs", type=int, default=None, help="envs per batch (default: all episodes at once)")
+    ev.add_argument("--algo", default=None, choices=["PPO", "SAC", "TD3"], help="SB3 algorithm of a model file")
+    ev.add_argument("--no-progress", action="store_true")
+
+    cp = sub.add_parser("compare", help="the standard benchmark suite (Markdown table, plots)")
+    cp.add_argument("--out", default="compare_out", metavar="DIR")
+    cp.add_argument("--full", action="store_true", help="full suite: 10 episodes, all masses on every task")
+    cp.add_argument("--episodes", type=int, default=None)
+    cp.add_argument("--tasks", nargs="+", default=None, metavar="TASK")
+    cp.add_argument("--policies", nargs="+", default=None, metavar="POLICY")
+    cp.add_argument("--masses", nargs="+", type=float, default=None, metavar="KG",
+                    help="seat masses for every task but TruckSeatRandom (overrides the suite's)")
+    cp.add_argument("--format", choices=["md", "csv", "json"], default="md")
+    cp.add_argument("--episode-duration", type=float, default=None, metavar="T")
+    cp.add_argument("--num-envs", type=int, default=None)
+    cp.add_argument("--no-plots", action="store_true")
+    cp.add_argument("--no-progress", action="store_true")
+
+    ls = sub.add_parser("list", help="tasks, policies and metrics")
+    ls.add_argument("what", nargs="?", default="all", choices=["all", "tasks", "policies", "metrics"])
+
+    for name, (_, help_) in FORWARD.items():
+        fp = sub.add_parser(name, help=help_, add_help=False)
+        fp.add_argument("args", nargs=argparse.REMAINDER)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``seat-env``; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in FORWARD:
+        return _forward(argv[0], argv[1:])
+    args = _parser().parse_args(argv)
+    handlers = {"evaluate": _cmd_evaluate, "compare": _cmd_compare, "list": _cmd_list}
+    try:
+        return handlers[args.cmd](args)
+    except (ValueError, TypeError) as exc:
+        print(f"seat-env {args.cmd}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

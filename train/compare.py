@@ -1,0 +1,510 @@
+"""The standard benchmark suite: every baseline (and shipped learned agent) on every task.
+
+Protocol (``docs/evaluation.md``):
+
+* tasks :data:`TASKS` (``SeatEnv/<task>-v0``), policies ``baselines.available()`` plus
+  ``learned:NAME`` for every name of ``train.agents.available()`` (when that module exists);
+* seat masses :data:`MASSES` (kwarg ``seat_mass``; the controllers keep their nominal model).
+  ``TruckSeatRandom`` draws the mass per episode, so it runs once, without the mass sweep;
+* the same evaluation seeds :data:`EVAL_SEEDS` (``10_000 + i``) for every task, mass and
+  policy (paired comparison); training uses seeds below 10 000, so the two never overlap;
+* all seeds of one (task, mass, policy) run in one vector env; every episode goes to
+  ``OUT/episodes.jsonl`` as soon as its batch ends;
+* per (task, mass, policy) and headline metric: mean ± 95 % Student-t CI over the episodes
+  (``seat_env.metrics.mean_ci95``) and the ratio of the mean to :data:`REFERENCE`'s mean.
+
+Quick default: 2 episodes, 70 kg on every task except TruckSeat (50/70/100 kg). ``full=True``:
+10 episodes, all masses on every task but TruckSeatRandom.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import io
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+import baselines
+import seat_env
+from seat_env.metrics import mean_ci95
+
+from .evaluate import _tqdm, evaluate, to_jsonable
+
+__all__ = ["TASKS", "MASSES", "EVAL_SEED_BASE", "EVAL_SEEDS", "HEADLINE_METRICS", "METRIC_UNITS", "REFERENCE",
+           "TASK_DESCRIPTIONS", "learned_agents", "default_policies", "plan_runs", "run_compare", "summarize_records",
+           "markdown_tables", "rows_to_csv", "transmissibility", "make_plots"]
+
+TASKS = ("PaperSeat", "TruckSeat", "TruckSeatRandom", "TruckSeatRoad", "TruckSeatBump")
+TASK_DESCRIPTIONS = {
+    "PaperSeat": "seat-only model (chapter sec. 4.3), ideal force actuator, prescribed floor sweep, track 0.05 sin(pi t)",
+    "TruckSeat": "5-DOF truck + servo-hydraulic seat actuator, road-frequency sweep 0.1-10 Hz, track 0.05 sin(pi t)",
+    "TruckSeatRandom": "TruckSeat with per-episode domain randomisation, sensor noise and a 1-step action delay",
+    "TruckSeatRoad": "truck on an ISO 8608 class-C road at 20 m/s, isolation (reference 0)",
+    "TruckSeatBump": "truck over a 5 cm bump (left track) at 10 m/s, isolation (reference 0), 5 s",
+}
+#: Seat (driver-plus-seat) masses of the sweep, kg: the chapter's m_hmin, simulated, m_hmax.
+MASSES = (50.0, 70.0, 100.0)
+#: Evaluation seeds: episode i of every run uses ``10_000 + i``. Training uses seeds < 10 000.
+EVAL_SEED_BASE = 10_000
+EVAL_SEEDS = tuple(EVAL_SEED_BASE + i for i in range(1000))
+REFERENCE = "smc_qft"
+HEADLINE_METRICS = ("tracking_rms", "tracking_max", "peak_force", "chattering_energy", "awk_rms", "vdv",
+                    "max_stroke", "compute_mean_us")
+#: Unit of every episode metric (docs/metrics.md) plus the controller cost.
+METRIC_UNITS = {
+    "tracking_rms": "m", "tracking_max": "m", "tracking_rms_all": "m", "tracking_max_all": "m",
+    "peak_force": "N", "peak_force_all": "N", "rms_force": "N", "chattering_energy": "N^2",
+    "force_total_variation_rate": "N/s", "force_increment_ms": "N^2", "time_at_force_limit": "1",
+    "awk_rms": "m/s^2", "vdv": "m/s^1.75", "mtvv": "m/s^2", "crest_factor": "1", "seat_ratio": "1",
+    "max_stroke": "m", "end_stop_hits": "count", "hydraulic_energy": "J", "hydraulic_energy_abs": "J",
+    "hydraulic_power_peak": "W", "hydraulic_power_mean": "W", "supply_energy": "J",
+    "compute_mean_us": "us", "compute_max_us": "us",
+}
+METRIC_DESCRIPTIONS = {
+    "tracking_rms": "RMS of e = x_h - x_hd over t >= t_reach",
+    "tracking_max": "max |e| over t >= t_reach",
+    "tracking_rms_all": "RMS of e over the whole episode",
+    "tracking_max_all": "max |e| over the whole episode",
+    "peak_force": "max |actuator force| over t >= t_reach",
+    "peak_force_all": "max |actuator force| over the whole episode",
+    "rms_force": "RMS actuator force",
+    "chattering_energy": "mean power of the force above 20 Hz (4th-order Butterworth high-pass)",
+    "force_total_variation_rate": "total variation of the force per second",
+    "force_increment_ms": "mean squared force increment per step",
+    "time_at_force_limit": "fraction of steps at the force limit",
+    "awk_rms": "ISO 2631-1 W_k-weighted RMS seat acceleration",
+    "vdv": "vibration dose value (W_k)",
+    "mtvv": "maximum transient vibration value (W_k, tau = 1 s)",
+    "crest_factor": "max |a_wk| / a_wk RMS",
+    "seat_ratio": "SEAT: a_w(seat) / a_w(floor)",
+    "max_stroke": "max |seat stroke|",
+    "end_stop_hits": "end-stop contacts",
+    "hydraulic_energy": "net hydraulic load energy",
+    "hydraulic_energy_abs": "absolute hydraulic load energy",
+    "hydraulic_power_peak": "peak hydraulic load power",
+    "hydraulic_power_mean": "mean hydraulic load power",
+    "supply_energy": "energy drawn from the supply",
+    "compute_mean_us": "mean controller time per env-step (batched predict / N)",
+    "compute_max_us": "max controller time per env-step",
+}
+#: Defaults of the quick and the full suite.
+QUICK = {"episodes": 2, "masses": {"TruckSeat": MASSES}, "default_masses": (70.0,)}
+FULL = {"episodes": 10, "masses": {}, "default_masses": MASSES}
+#: Tasks whose one episode per policy is kept as time traces for the plots.
+TRACE_TASKS = ("TruckSeat", "PaperSeat")
+TRACE_MASS = 70.0
+
+
+# --------------------------------------------------------------------------- policies and runs
+def learned_agents() -> list[str]:
+    """Names of the shipped learned agents (``train.agents.available()``), or ``[]``."""
+    try:
+        agents = importlib.import_module("train.agents")
+    except ImportError:
+        return []
+    fn = getattr(agents, "available", None)
+    return list(fn()) if callable(fn) else []
+
+
+def default_policies() -> list[str]:
+    """Every baseline and every shipped learned agent (as ``learned:NAME``)."""
+    return list(baselines.available()) + [f"learned:{n}" for n in learned_agents()]
+
+
+def _task_name(task: str) -> str:
+    t = task
+    if t.startswith("SeatEnv/"):
+        t = t[len("SeatEnv/"):]
+    if t.endswith("-v0"):
+        t = t[:-3]
+    if t not in TASKS:
+        raise ValueError(f"unknown task {task!r}; known: {list(TASKS)}")
+    return t
+
+
+def plan_runs(tasks: Sequence[str], policies: Sequence[str], full: bool = False,
+              masses: Sequence[float] | None = None) -> list[tuple[str, float | None, str]]:
+    """The (task, seat_mass, policy) runs of the suite; ``seat_mass`` None = the task's own."""
+    cfg = FULL if full else QUICK
+    runs = []
+    for task in tasks:
+        if task == "TruckSeatRandom":
+            task_masses: Sequence[float | None] = (None,)
+        elif masses is not None:
+            task_masses = tuple(masses)
+        else:
+            task_masses = cfg["masses"].get(task, cfg["default_masses"])
+        for m in task_masses:
+            for p in policies:
+                runs.append((task, m, p))
+    return runs
+
+
+def _mass_label(m: float | None) -> str:
+    return "drawn 50-100 kg" if m is None else f"{m:g} kg"
+
+
+# --------------------------------------------------------------------------- statistics
+def summarize_records(records: Iterable[Mapping[str, Any]], metrics: Sequence[str] = HEADLINE_METRICS,
+                      reference: str = REFERENCE) -> list[dict]:
+    """Rows ``{task, env_id, seat_mass, policy, metric, unit, n, mean, ci95, ratio}``.
+
+    Groups the episode records by (env_id, seat_mass, policy); ``mean, ci95 = mean_ci95`` of the
+    finite episode values; ``ratio`` = mean / mean of ``reference`` in the same (task, mass)
+    (NaN where that is missing or zero).
+    """
+    groups: dict[tuple, list[Mapping[str, Any]]] = {}
+    for r in records:
+        key = (r["env_id"], (r.get("env_kwargs") or {}).get("seat_mass"), r["policy"])
+        groups.setdefault(key, []).append(r)
+    stats: dict[tuple, dict[str, tuple[float, float, int]]] = {}
+    for key, recs in groups.items():
+        st = {}
+        for k in metrics:
+            vals = np.array([math.nan if (v := rec["metrics"].get(k)) is None else v for rec in recs], dtype=float)
+            vals = vals[np.isfinite(vals)]
+            if vals.size:
+                mean, half = mean_ci95(vals)
+            else:
+                mean, half = math.nan, math.nan
+            st[k] = (mean, half, int(vals.size))
+        stats[key] = st
+    rows = []
+    for (env_id, mass, pol), st in stats.items():
+        ref = stats.get((env_id, mass, reference))
+        for k in metrics:
+            mean, half, n = st[k]
+            ratio = math.nan
+            if ref is not None:
+                rm = ref[k][0]
+                if math.isfinite(rm) and rm != 0 and math.isfinite(mean):
+                    ratio = mean / rm
+            rows.append({"task": _task_name(env_id), "env_id": env_id, "seat_mass": mass, "policy": pol, "metric": k,
+                         "unit": METRIC_UNITS.get(k, ""), "n": n, "mean": mean, "ci95": half, "ratio": ratio})
+    return rows
+
+
+def _fmt(v: float) -> str:
+    if v is None or not math.isfinite(v):
+        return "—"
+    return f"{v:.3g}"
+
+
+def markdown_tables(rows: Sequence[Mapping[str, Any]], reference: str = REFERENCE) -> str:
+    """One Markdown table per (task, mass): policies × headline metrics, ``mean ± CI (ratio×)``."""
+    metrics = list(dict.fromkeys(r["metric"] for r in rows))
+    blocks: dict[tuple, dict[str, dict[str, Mapping]]] = {}
+    for r in rows:
+        blocks.setdefault((r["env_id"], r["seat_mass"]), {}).setdefault(r["policy"], {})[r["metric"]] = r
+    order = {t: i for i, t in enumerate(TASKS)}
+    out = []
+    for (env_id, mass) in sorted(blocks, key=lambda k: (order.get(_task_name(k[0]), 99),
+                                                        -1 if k[1] is None else k[1])):
+        pols = blocks[(env_id, mass)]
+        n = max((r["n"] for p in pols.values() for r in p.values()), default=0)
+        out.append(f"### {env_id}, seat mass {_mass_label(mass)} (n = {n} episodes)\n")
+        head = "| policy | " + " | ".join(f"{m} ({METRIC_UNITS.get(m, '')})" for m in metrics) + " |"
+        out.append(head)
+        out.append("|" + " --- |" * (len(metrics) + 1))
+        for pol, per in pols.items():
+            cells = []
+            for m in metrics:
+                r = per.get(m)
+                if r is None or not math.isfinite(r["mean"]):
+                    cells.append("—")
+                    continue
+                c = f"{_fmt(r['mean'])} ± {_fmt(r['ci95'])}"
+                if math.isfinite(r["ratio"]):
+                    c += f" ({r['ratio']:.3g}×)"
+                cells.append(c)
+            out.append(f"| {pol} | " + " | ".join(cells) + " |")
+        out.append("")
+    out.append(f"Cells: mean ± 95 % CI half width over the episodes (Student t); in parentheses the ratio of the "
+               f"mean to {reference}'s mean on the same task and mass. — : undefined (n = 1 for the CI, or no value).")
+    return "\n".join(out) + "\n"
+
+
+def rows_to_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+    buf = io.StringIO()
+    cols = ["task", "env_id", "seat_mass", "policy", "metric", "unit", "n", "mean", "ci95", "ratio"]
+    w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({c: ("" if r[c] is None or (isinstance(r[c], float) and not math.isfinite(r[c])) else r[c])
+                    for c in cols})
+    return buf.getvalue()
+
+
+# --------------------------------------------------------------------------- transmissibility and plots
+def transmissibility(trace: Mapping[str, np.ndarray], edges: np.ndarray | None = None,
+                     t_min: float = 1.0) -> dict[str, np.ndarray]:
+    """Seat-to-floor acceleration RMS ratio in bins of the excitation frequency.
+
+    Samples with ``t >= t_min`` are binned by ``excitation_freq_hz`` (default: 12 log-spaced bins
+    over 0.1–10 Hz, the sweep's range); per bin ``T = rms(seat_accel) / rms(floor_accel)``.
+    Returns ``{"f_lo", "f_hi", "f_center", "ratio", "count"}``. The sweep is fast (0.1→10 Hz in
+    0.25 s), so this is an instantaneous-frequency estimate, not a steady-state FRF.
+    """
+    t = np.asarray(trace["t"])
+    f = np.asarray(trace["excitation_freq_hz"])
+    a_s = np.asarray(trace["seat_accel"])
+    a_f = np.asarray(trace["floor_accel"])
+    keep = t >= t_min - 1e-12
+    if keep.sum() < 10:
+        keep = np.ones_like(t, dtype=bool)
+    f, a_s, a_f = f[keep], a_s[keep], a_f[keep]
+    if edges is None:
+        edges = np.geomspace(0.1, 10.0, 13)
+    idx = np.digitize(f, edges) - 1
+    nb = len(edges) - 1
+    ratio = np.full(nb, np.nan)
+    count = np.zeros(nb, dtype=int)
+    for b in range(nb):
+        sel = idx == b
+        count[b] = int(sel.sum())
+        if count[b] >= 2:
+            den = math.sqrt(float(np.mean(a_f[sel] ** 2)))
+            if den > 0:
+                ratio[b] = math.sqrt(float(np.mean(a_s[sel] ** 2))) / den
+    return {"f_lo": edges[:-1], "f_hi": edges[1:], "f_center": np.sqrt(edges[:-1] * edges[1:]), "ratio": ratio,
+            "count": count}
+
+
+def make_plots(rows: Sequence[Mapping[str, Any]], traces: Mapping[tuple[str, str], Mapping[str, np.ndarray]],
+               out_dir: str | Path, trace_mass: Mapping[str, float | None] | None = None) -> list[Path]:
+    """Bar charts per task, time traces (TruckSeat, PaperSeat) and the TruckSeat transmissibility."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files: list[Path] = []
+    trace_mass = dict(trace_mass or {})
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    colors = {p: plt.get_cmap("tab10")(i % 10) for i, p in enumerate(policies)}
+    metrics = list(dict.fromkeys(r["metric"] for r in rows))
+
+    # bars: one figure per task at the trace mass (or the task's only mass)
+    by_task: dict[str, dict[Any, list[Mapping]]] = {}
+    for r in rows:
+        by_task.setdefault(r["task"], {}).setdefault(r["seat_mass"], []).append(r)
+    for task, per_mass in by_task.items():
+        mass = TRACE_MASS if TRACE_MASS in per_mass else next(iter(per_mass))
+        sel = per_mass[mass]
+        ncol = 4
+        nrow = math.ceil(len(metrics) / ncol)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(4 * ncol, 3.2 * nrow), squeeze=False)
+        for ax, m in zip(axes.flat, metrics):
+            rs = [r for r in sel if r["metric"] == m]
+            names = [r["policy"] for r in rs]
+            means = np.array([r["mean"] for r in rs], dtype=float)
+            cis = np.array([r["ci95"] for r in rs], dtype=float)
+            cis = np.where(np.isfinite(cis), cis, 0.0)
+            x = np.arange(len(rs))
+            ax.bar(x, np.where(np.isfinite(means), means, 0.0), yerr=cis, capsize=3,
+                   color=[colors[n] for n in names])
+            pos = means[np.isfinite(means) & (means > 0)]
+            if pos.size >= 2 and pos.max() / pos.min() > 100 and np.all(means[np.isfinite(means)] > 0):
+                ax.set_yscale("log")
+            ax.set_xticks(x, names, rotation=45, ha="right", fontsize=8)
+            ax.set_title(f"{m} [{METRIC_UNITS.get(m, '')}]", fontsize=9)
+        for ax in list(axes.flat)[len(metrics):]:
+            ax.axis("off")
+        fig.suptitle(f"SeatEnv/{task}-v0, seat mass {_mass_label(mass)}: mean ± 95 % CI")
+        fig.tight_layout()
+        p = out / f"bars_{task}.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        files.append(p)
+
+    # time traces
+    for task in TRACE_TASKS:
+        tr = {pol: trace for (t, pol), trace in traces.items() if t == task}
+        if not tr:
+            continue
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+        for pol, trace in tr.items():
+            a1.plot(trace["t"], 1e3 * trace["tracking_error"], lw=0.8, color=colors.get(pol), label=pol)
+            a2.plot(trace["t"], trace["actuator_force"], lw=0.8, color=colors.get(pol), label=pol)
+        a1.set_ylabel("tracking error x_h - x_hd [mm]")
+        a2.set_ylabel("actuator force [N]")
+        a2.set_xlabel("t [s]")
+        a1.legend(fontsize=8, ncol=3)
+        a1.set_title(f"SeatEnv/{task}-v0, seat mass {_mass_label(trace_mass.get(task, TRACE_MASS))}, "
+                     f"seed {EVAL_SEED_BASE}")
+        fig.tight_layout()
+        p = out / f"traces_{task}.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        files.append(p)
+
+    # transmissibility on TruckSeat
+    tr = {pol: trace for (t, pol), trace in traces.items() if t == "TruckSeat"}
+    if tr:
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for pol, trace in tr.items():
+            T = transmissibility(trace)
+            ax.plot(T["f_center"], T["ratio"], marker="o", color=colors.get(pol), label=pol)
+        ax.axhline(1.0, color="k", lw=0.6, ls="--")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("excitation frequency [Hz]")
+        ax.set_ylabel("RMS seat accel / RMS floor accel")
+        ax.set_title("Transmissibility on SeatEnv/TruckSeat-v0 (sweep), "
+                     f"{_mass_label(trace_mass.get('TruckSeat', TRACE_MASS))}")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        p = out / "transmissibility_TruckSeat.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        files.append(p)
+    return files
+
+
+# --------------------------------------------------------------------------- the suite
+def run_compare(out_dir: str | Path | None = "compare_out", *, full: bool = False, episodes: int | None = None,
+                tasks: Sequence[str] | None = None, policies: Sequence[str] | None = None,
+                masses: Sequence[float] | None = None, episode_duration: float | None = None,
+                fmt: str = "md", plots: bool = True, progress: bool = True, reference: str = REFERENCE,
+                num_envs: int | None = None) -> dict[str, Any]:
+    """Run the suite; write ``episodes.jsonl``, ``summary.md`` (+ ``summary.csv``/``.json``) and plots.
+
+    Returns ``{"records", "rows", "markdown", "files", "runtime_s", "skipped"}``. ``out_dir=None``
+    writes nothing.
+    """
+    if fmt not in ("md", "csv", "json"):
+        raise ValueError(f"format must be 'md', 'csv' or 'json', got {fmt!r}")
+    tasks = [_task_name(t) for t in (tasks or TASKS)]
+    if policies is None:
+        policies = default_policies()
+    policies = list(policies)
+    known = set(baselines.available())
+    for p in policies:
+        if p not in known and not p.startswith(("learned:", "sb3:")) and not p.endswith(".zip"):
+            raise ValueError(f"unknown policy {p!r}; baselines: {baselines.available()}, learned agents: "
+                             f"{learned_agents()} (or 'sb3:PATH')")
+    cfg = FULL if full else QUICK
+    n_ep = int(episodes if episodes is not None else cfg["episodes"])
+    if n_ep < 1:
+        raise ValueError(f"episodes must be >= 1, got {n_ep}")
+    if n_ep > len(EVAL_SEEDS):
+        raise ValueError(f"at most {len(EVAL_SEEDS)} evaluation episodes")
+    runs = plan_runs(tasks, policies, full=full, masses=masses)
+    out = Path(out_dir) if out_dir is not None else None
+    fh = None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        fh = open(out / "episodes.jsonl", "w", encoding="utf-8")
+    tqdm = _tqdm()
+    tty = progress and sys.stderr.isatty() and tqdm is not None
+    bar = None
+    if tty:
+        bar = tqdm(total=len(runs), unit="run", desc="compare", file=sys.stderr)
+    trace_mass: dict[str, float | None] = {}
+    for task, mass, _ in runs:
+        if task not in trace_mass or mass == TRACE_MASS:
+            trace_mass[task] = mass
+    records: list[dict] = []
+    traces: dict[tuple[str, str], dict[str, np.ndarray]] = {}
+    skipped: list[str] = []
+    t_start = time.perf_counter()
+    try:
+        for k, (task, mass, pol) in enumerate(runs):
+            kwargs: dict[str, Any] = {}
+            if mass is not None:
+                kwargs["seat_mass"] = float(mass)
+            if episode_duration is not None:
+                kwargs["episode_duration"] = float(episode_duration)
+                if episode_duration < 2.0:  # keep a metric window in short (smoke-test) episodes
+                    kwargs["t_reach"] = float(episode_duration) / 2
+            want_trace = plots and task in TRACE_TASKS and mass == trace_mass.get(task)
+            if bar is not None:
+                bar.set_postfix_str(f"{task} {_mass_label(mass)} {pol}")
+            t0 = time.perf_counter()
+            try:
+                recs = evaluate(f"SeatEnv/{task}-v0", pol, n_ep, EVAL_SEED_BASE, env_kwargs=kwargs, out=fh,
+                                num_envs=num_envs, progress=False, record_trace=want_trace,
+                                extra={"task": task, "suite": "full" if full else "quick"})
+            except Exception as exc:  # noqa: BLE001 - a learned agent may not fit every task
+                if not pol.startswith(("learned:", "sb3:")) and not pol.endswith(".zip"):
+                    raise
+                skipped.append(f"{pol} on {task} ({_mass_label(mass)}): {type(exc).__name__}: {exc}")
+                print(f"compare: skipped {skipped[-1]}", file=sys.stderr)
+                continue
+            finally:
+                if bar is not None:
+                    bar.update(1)
+            if progress and not tty:
+                print(f"[{k + 1}/{len(runs)}] {task} {_mass_label(mass)} {pol}: {time.perf_counter() - t0:.1f} s",
+                      file=sys.stderr, flush=True)
+            if want_trace and "trace" in recs[0]:
+                traces[(task, pol)] = recs[0].pop("trace")
+            records.extend(recs)
+    finally:
+        if bar is not None:
+            bar.close()
+        if fh is not None:
+            fh.close()
+    runtime = time.perf_counter() - t_start
+    rows = summarize_records(records, HEADLINE_METRICS, reference=reference)
+    md_tables = markdown_tables(rows, reference=reference)
+    seeds = f"{EVAL_SEED_BASE}–{EVAL_SEED_BASE + n_ep - 1}" if n_ep > 1 else str(EVAL_SEED_BASE)
+    header = [
+        f"# seat_env benchmark comparison ({'full' if full else 'quick'} suite)\n",
+        f"- package version: {seat_env.__version__}",
+        f"- episodes per (task, mass, policy): {n_ep}, evaluation seeds {seeds} (training uses seeds < 10 000)",
+        f"- tasks: {', '.join(tasks)}; policies: {', '.join(policies)}",
+        "- seat masses: " + "; ".join(
+            f"{t}: {', '.join(_mass_label(m) for m in dict.fromkeys(m for (tt, m, _) in runs if tt == t))}"
+            for t in tasks),
+        f"- episode duration: {'task default' if episode_duration is None else f'{episode_duration:g} s'}",
+        f"- runtime: {runtime:.1f} s",
+        "",
+    ]
+    if skipped:
+        header += ["Skipped runs:", *[f"- {s}" for s in skipped], ""]
+    markdown = "\n".join(header) + "\n" + md_tables
+    files: list[Path] = []
+    if out is not None:
+        files.append(out / "episodes.jsonl")
+        if plots and rows:
+            pngs = make_plots(rows, traces, out, trace_mass=trace_mass)
+            files.extend(pngs)
+            markdown += "\n## Plots\n\n" + "\n".join(f"![{p.stem}]({p.name})" for p in pngs) + "\n"
+        if any(t == "TruckSeat" for (t, _) in traces):
+            trans_rows = []
+            for (t, pol), trace in traces.items():
+                if t != "TruckSeat":
+                    continue
+                T = transmissibility(trace)
+                for b in range(len(T["ratio"])):
+                    trans_rows.append({"policy": pol, "f_lo": T["f_lo"][b], "f_hi": T["f_hi"][b],
+                                       "ratio": T["ratio"][b], "count": int(T["count"][b])})
+            with open(out / "transmissibility_TruckSeat.csv", "w", encoding="utf-8", newline="") as tf:
+                w = csv.DictWriter(tf, fieldnames=["policy", "f_lo", "f_hi", "ratio", "count"], lineterminator="\n")
+                w.writeheader()
+                w.writerows(trans_rows)
+            files.append(out / "transmissibility_TruckSeat.csv")
+        (out / "summary.md").write_text(markdown, encoding="utf-8")
+        files.append(out / "summary.md")
+        if fmt == "csv":
+            (out / "summary.csv").write_text(rows_to_csv(rows), encoding="utf-8")
+            files.append(out / "summary.csv")
+        elif fmt == "json":
+            meta = {"package_version": seat_env.__version__, "episodes": n_ep, "seeds": list(EVAL_SEEDS[:n_ep]),
+                    "reference": reference, "suite": "full" if full else "quick", "runtime_s": runtime,
+                    "skipped": skipped}
+            (out / "summary.json").write_text(json.dumps(to_jsonable({"meta": meta, "rows": rows}), indent=1),
+                                              encoding="utf-8")
+            files.append(out / "summary.json")
+    return {"records": records, "rows": rows, "markdown": markdown, "tables": md_tables, "files": files,
+            "runtime_s": runtime, "skipped": skipped}
