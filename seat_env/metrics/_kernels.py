@@ -5,11 +5,11 @@ Every kernel performs exactly the floating-point operations, in the same
 order, of the whole-array numpy code it replaces (no ``fastmath``, so no
 re-association or FMA contraction): results are bit-identical.
 
-Layouts are state-major with the env index innermost (contiguous), so the
-env loops vectorise for large batches:
+Layouts:
 
 * ``sos``: (n_sections, 6) ``[b0, b1, b2, 1, a1, a2]`` (scipy layout)
-* ``zi``: (n_sections, 2, n_envs) direct-form-II-transposed state
+* ``zi``: (n_sections, 2, n_envs) direct-form-II-transposed state, env index
+  innermost, so the filter's env loop vectorises for large batches
 * ``E``: (n_envs, n_quantities) running sums of the accumulator (env-major,
   see :class:`EpisodeMetricsAccumulator`), columns given by the ``Q_*``
   indices below (the order of :data:`QUANTITIES`).
@@ -22,7 +22,8 @@ import numpy as np
 
 __all__ = ["QUANTITIES", "sos_step", "sos_filter_into", "accumulate", "as_kernel_vec"]
 
-#: Rows of the accumulator state ``S`` (order matters: Q_* indices below).
+#: Quantities of the accumulator state (columns of ``E``, rows of its
+#: transpose ``S``; order matters: Q_* indices below).
 QUANTITIES = (
     "n_all", "n_win", "n_inc",
     "e2_all", "emax_all", "e2_win", "emax_win",
