@@ -1,0 +1,218 @@
+"""Environment-level throughput of seat_env, as ratios against Gymnasium's CartPole-v1.
+
+Both sides run with their default wrappers and a constant valid action (seat_env: 0.0,
+CartPole: push right), resetting when an episode ends. Anchors measured in the same run:
+
+* single env: ``gym.make("SeatEnv/TruckSeat-v0")`` / ``PaperSeat-v0`` vs ``gym.make("CartPole-v1")``;
+* batched: ``gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=N)`` vs
+  ``gym.make_vec("CartPole-v1", num_envs=N, vectorization_mode="vector_entry_point")``, N = 64, 4096
+  (both autoreset themselves).
+
+Every figure is the best of a few repeats after a warm-up (numba compiles on first call).
+
+    python benchmarks/bench_envs.py           # ~1-2 min
+    python benchmarks/bench_envs.py --quick   # < 30 s
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+
+
+# --------------------------------------------------------------------------- helpers
+def machine_info() -> list[str]:
+    import gymnasium
+    import numba
+
+    cpu = platform.processor() or "unknown"
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        with open("/proc/loadavg") as f:
+            load = " ".join(f.read().split()[:3])
+    except OSError:
+        load = "n/a"
+    try:
+        affinity = len(os.sched_getaffinity(0))
+    except AttributeError:
+        affinity = os.cpu_count()
+    return [
+        f"CPU            : {cpu}",
+        f"cores          : {os.cpu_count()} logical ({affinity} usable by this process), "
+        f"numba threads {numba.config.NUMBA_NUM_THREADS}",
+        f"load average   : {load} (1/5/15 min, at start)",
+        f"python         : {platform.python_version()} ({platform.python_implementation()})",
+        f"numpy          : {np.__version__}",
+        f"numba          : {numba.__version__}",
+        f"gymnasium      : {gymnasium.__version__}",
+        f"platform       : {platform.platform()}",
+    ]
+
+
+def best_rate(fn, calls: int, repeats: int, target_s: float) -> float:
+    """Best calls/s of ``fn`` over ``repeats`` timed blocks, each sized to about ``target_s``."""
+    # calibrate the block size on a short run
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        fn()
+    dt = max(time.perf_counter() - t0, 1e-9)
+    block = max(calls, int(calls * target_s / dt))
+    best = 0.0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(block):
+            fn()
+        dt = time.perf_counter() - t0
+        best = max(best, block / dt)
+    return best
+
+
+# --------------------------------------------------------------------------- workloads
+def single_stepper(env_id: str, action):
+    """``step`` of ``gym.make(env_id)`` (default wrappers), constant action, reset when done."""
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    counts = {"steps": 0, "episodes": 0}
+    step_fn, reset_fn = env.step, env.reset
+
+    def step():
+        _, _, term, trunc, _ = step_fn(action)
+        counts["steps"] += 1
+        if term or trunc:
+            counts["episodes"] += 1
+            reset_fn()
+
+    return step, env, counts
+
+
+def vector_stepper(env_id: str, n: int, action, **kw):
+    import gymnasium as gym
+
+    env = gym.make_vec(env_id, num_envs=n, **kw)
+    env.reset(seed=0)
+    actions = np.repeat(np.asarray(action)[None], n, 0)
+    step_fn = env.step
+
+    def step():
+        step_fn(actions)            # vector envs autoreset themselves
+
+    return step, env
+
+
+# --------------------------------------------------------------------------- main
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="short run (< 30 s)")
+    args = ap.parse_args()
+    repeats, target = (3, 0.3) if args.quick else (5, 1.5)
+
+    import gymnasium as gym
+    import seat_env  # noqa: F401  (registers SeatEnv/*)
+
+    print("seat_env environment benchmark" + (" (--quick)" if args.quick else ""))
+    for line in machine_info():
+        print("  " + line)
+    print(f"  timing         : best of {repeats} repeats of ~{target:g} s each, after warm-up")
+    print()
+    t_start = time.perf_counter()
+
+    seat_action = np.zeros(1, dtype=np.float32)
+    cart_action = 1
+
+    # warm-up: numba compiles / loads its cache on the first env step of each size
+    t0 = time.perf_counter()
+    for env_id in ("SeatEnv/TruckSeat-v0", "SeatEnv/PaperSeat-v0"):
+        fn, env, _ = single_stepper(env_id, seat_action)
+        for _ in range(20):
+            fn()
+        env.close()
+    for n in (64, 4096):
+        fn, env = vector_stepper("SeatEnv/TruckSeat-v0", n, seat_action)
+        for _ in range(5):
+            fn()
+        env.close()
+    print(f"warm-up (numba compile / cache load): {time.perf_counter() - t0:.1f} s")
+    print()
+
+    results = []   # (label, N, calls/s, anchor label, anchor calls/s, note)
+
+    fn, env, cnt = single_stepper("CartPole-v1", cart_action)
+    cart1 = best_rate(fn, 2000, repeats, target)
+    cart_ep = cnt["steps"] / max(cnt["episodes"], 1)
+    env.close()
+    for env_id in ("SeatEnv/TruckSeat-v0", "SeatEnv/PaperSeat-v0"):
+        fn, env, cnt = single_stepper(env_id, seat_action)
+        rate = best_rate(fn, 500, repeats, target)
+        note = f"{cnt['episodes']} episode ends in {cnt['steps']:,} steps"
+        results.append((f"gym.make({env_id.split('/')[1]})", 1, rate,
+                        "gym.make(CartPole-v1)", cart1, note))
+        env.close()
+    cart_note = f"CartPole, action {cart_action}: mean episode {cart_ep:.1f} steps (reset included)"
+
+    for n in (64, 4096):
+        fn, env = vector_stepper("CartPole-v1", n, cart_action, vectorization_mode="vector_entry_point")
+        cart_rate = best_rate(fn, 20, repeats, target)
+        env.close()
+        fn, env = vector_stepper("SeatEnv/TruckSeat-v0", n, seat_action)
+        rate = best_rate(fn, 5 if n == 4096 else 50, repeats, target)
+        env.close()
+        results.append((f"make_vec(TruckSeat, {n})", n, rate,
+                        f"make_vec(CartPole, {n}, vector_entry_point)", cart_rate, ""))
+
+    print("Anchors (Gymnasium CartPole-v1, same run):")
+    print(f"  {'anchor':<44} {'N':>5} {'µs/call':>10} {'env-steps/s':>13}")
+    seen = set()
+    for _, n, _, alabel, arate, _ in results:
+        if alabel in seen:
+            continue
+        seen.add(alabel)
+        print(f"  {alabel:<44} {n:>5} {1e6 / arate:>10.2f} {arate * n:>13,.0f}")
+    print(f"  ({cart_note})")
+    print()
+
+    print("seat_env environments (one step = one 1 ms control period; constant action 0.0):")
+    hdr = (f"  {'env':<28} {'N':>5} {'µs/call':>10} {'µs/env-step':>12} {'env-steps/s':>13}"
+           f" {'× CartPole':>11}")
+    print(hdr)
+    print("  " + "-" * (len(hdr) - 2))
+    ratio = {}
+    for label, n, rate, _, arate, note in results:
+        ratio[label] = rate / arate
+        print(f"  {label:<28} {n:>5} {1e6 / rate:>10.2f} {1e6 / (rate * n):>12.4f} {rate * n:>13,.0f}"
+              f" {rate / arate:>10.2f}×" + (f"   ({note})" if note else ""))
+    print("  (× CartPole = env-steps/s over the CartPole anchor with the same N and wrappers:")
+    print("   gym.make for N=1, make_vec(..., vectorization_mode='vector_entry_point') for N>1)")
+    print()
+
+    r1 = ratio["gym.make(TruckSeat-v0)"]
+    rp = ratio["gym.make(PaperSeat-v0)"]
+    r4k = ratio["make_vec(TruckSeat, 4096)"]
+    print("Goals:")
+    print(f"  TruckSeat single env >= 2× CartPole          : {r1:.2f}× -> {'met' if r1 >= 2 else 'NOT met'}")
+    print(f"  PaperSeat single env >= 2× CartPole          : {rp:.2f}× -> {'met' if rp >= 2 else 'NOT met'}")
+    print(f"  TruckSeat N=4096 >= 0.25× CartPole vector env : {r4k:.2f}× -> "
+          f"{'met' if r4k >= 0.25 else 'NOT met'}")
+    print()
+    try:
+        with open("/proc/loadavg") as f:
+            load = " ".join(f.read().split()[:3])
+    except OSError:
+        load = "n/a"
+    print(f"load average at end: {load}; total run time {time.perf_counter() - t_start:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
