@@ -224,10 +224,10 @@ def test_unknown_policy_is_a_clear_error(capsys):
         cmp.run_compare(None, policies=["no_such_policy"], tasks=["PaperSeat"])
 
 
-@pytest.mark.skipif(importlib.util.find_spec("train.agents") is not None, reason="train.agents exists")
-def test_learned_agent_without_registry_is_a_clear_error():
-    with pytest.raises(ValueError, match="learned:foo.*train.agents"):
-        resolve_policy("learned:foo")
+def test_unknown_learned_agent_is_a_clear_error():
+    # without train.agents: "no learned agents are shipped"; with it: its resolve() names the agent
+    with pytest.raises(ValueError, match="foo"):
+        resolve_policy("learned:no_such_agent_foo")
 
 
 def test_parse_set_and_json_nan():
@@ -264,3 +264,10 @@ def test_sb3_model_file(tmp_path):
     sac.save(tmp_path / "sac.zip")
     assert _sb3_algo_from_zip(tmp_path / "sac.zip") == "SAC"
     assert type(resolve_policy(f"sb3:{tmp_path / 'sac.zip'}").model).__name__ == "SAC"
+    # a training run's sidecar (train.training writes <stem>.json): residual on smc_qft
+    (tmp_path / "agent.json").write_text(json.dumps({"algo": "PPO", "decimation": 2,
+                                                     "residual": {"baseline": "smc_qft", "scale": 0.1}}))
+    pol = resolve_policy(str(path))
+    assert type(pol).__name__ == "LearnedPolicy" and pol.decimation == 2
+    recs = evaluate("SeatEnv/PaperSeat-v0", str(path), episodes=2, seed=10_000, env_kwargs=SHORT, progress=False)
+    assert math.isfinite(recs[0]["metrics"]["tracking_rms"])

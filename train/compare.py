@@ -313,8 +313,9 @@ def make_plots(rows: Sequence[Mapping[str, Any]], traces: Mapping[tuple[str, str
             ax.bar(x, np.where(np.isfinite(means), means, 0.0), yerr=cis, capsize=3,
                    color=[colors[n] for n in names])
             pos = means[np.isfinite(means) & (means > 0)]
-            if pos.size >= 2 and pos.max() / pos.min() > 100 and np.all(means[np.isfinite(means)] > 0):
+            if pos.size >= 2 and pos.max() / pos.min() > 100:  # spans decades (zero bars then not drawn)
                 ax.set_yscale("log")
+                ax.set_ylim(bottom=pos.min() / 3)
             ax.set_xticks(x, names, rotation=45, ha="right", fontsize=8)
             ax.set_title(f"{m} [{METRIC_UNITS.get(m, '')}]", fontsize=9)
         for ax in list(axes.flat)[len(metrics):]:

@@ -131,7 +131,11 @@ def load_sb3(path: str | os.PathLike, algo: str | None = None, vecnormalize: str
     ``algo`` overrides the algorithm read from the zip; without either, PPO, SAC and TD3 are
     tried in turn. ``vecnormalize``: a ``VecNormalize`` pickle whose observation statistics to
     apply; by default ``<stem>_vecnormalize.pkl`` or ``<stem>.vecnormalize.pkl`` next to the
-    model is used when it exists. **Both files are unpickled: load only files you trust.**
+    model is used when it exists. A ``<stem>.json`` next to the model (written by
+    ``train.training``: ``algo``, ``decimation``, ``residual``) gives the algorithm and, when the
+    agent acts every ``decimation`` steps or as a residual on a baseline, wraps the model in
+    ``train.residual.LearnedPolicy`` so it is evaluated as it was trained.
+    **The model and the pickle are unpickled: load only files you trust.**
     """
     p = Path(path)
     if not p.exists() and p.with_suffix(".zip").exists():
@@ -142,6 +146,9 @@ def load_sb3(path: str | os.PathLike, algo: str | None = None, vecnormalize: str
         import stable_baselines3 as sb3
     except ImportError as exc:  # pragma: no cover - optional dependency
         raise ImportError("loading an SB3 model needs stable-baselines3: pip install 'seat_env[learn]'") from exc
+    meta = _sidecar_meta(p)
+    if algo is None and isinstance(meta.get("algo"), str) and meta["algo"].upper() in _SB3_ALGOS:
+        algo = meta["algo"]
     if algo is not None:
         if algo.upper() not in _SB3_ALGOS:
             raise ValueError(f"algo must be one of {list(_SB3_ALGOS)}, got {algo!r}")
@@ -171,7 +178,25 @@ def load_sb3(path: str | os.PathLike, algo: str | None = None, vecnormalize: str
         with open(vecnormalize, "rb") as fh:
             norm = pickle.load(fh)
         norm.training = False
-    return SB3Policy(model, name=name or f"sb3:{p}", obs_normalizer=norm)
+    label = name or f"sb3:{p}"
+    if meta.get("residual") or int(meta.get("decimation", 1) or 1) != 1:
+        from .residual import LearnedPolicy  # the training run's residual / decimation settings
+
+        return LearnedPolicy(model, obs_normalizer=norm, decimation=int(meta.get("decimation", 1) or 1),
+                             residual=meta.get("residual"), name=label)
+    return SB3Policy(model, name=label, obs_normalizer=norm)
+
+
+def _sidecar_meta(model_path: Path) -> dict:
+    """``<stem>.json`` written by ``train.training`` next to a model (algo, decimation, residual), or ``{}``."""
+    side = model_path.with_suffix(".json")
+    if not side.is_file():
+        return {}
+    try:
+        meta = json.loads(side.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return meta if isinstance(meta, dict) else {}
 
 
 def _resolve_learned(name: str) -> str:

@@ -186,69 +186,56 @@ def truck_outputs(state, params, road_z, road_zdot):
     return out
 
 
-_BLOCK = 64
-
-
-def _make_step(parallel: bool):
+def _make_step():
+    # Env loop outermost with the 12 states in registers: measured 1.4-1.6x faster than blocks
+    # of 64 envs with the env loop innermost, because sin/cos and the stop clipping keep LLVM
+    # from vectorising across envs anyway (benchmarks/bench_physics.py).
     def step(state, params, road0, road1, spool_cmd, dt, n_sub, herm, out):
         n = state.shape[1]
         h = dt / n_sub
-        nblk = (n + _BLOCK - 1) // _BLOCK
-        for b in prange(nblk):
-            i0 = b * _BLOCK
-            nb = min(n, i0 + _BLOCK) - i0
-            y = np.empty((N_TRUCK_STATE, nb))
-            yt = np.empty((N_TRUCK_STATE, nb))
-            acc = np.empty((N_TRUCK_STATE, nb))
-            for k in range(N_TRUCK_STATE):
-                for j in range(nb):
-                    y[k, j] = state[k, i0 + j]
+        for i in prange(n):
+            y0=state[0,i]; y1=state[1,i]; y2=state[2,i]; y3=state[3,i]; y4=state[4,i]; y5=state[5,i]
+            y6=state[6,i]; y7=state[7,i]; y8=state[8,i]; y9=state[9,i]; y10=state[10,i]; y11=state[11,i]
+            u = spool_cmd[i]
+            a0=road0[0,i]; a1=road0[1,i]; a2=road0[2,i]; a3=road0[3,i]
+            b0=road1[0,i]; b1=road1[1,i]; b2=road1[2,i]; b3=road1[3,i]
+            prel = params[_PREL, i]; xvm = params[_XVMAX, i]
             for sub in range(n_sub):
-                for stage in range(4):
-                    node = 0 if stage == 0 else (1 if stage < 3 else 2)
-                    wz = herm[sub, node, 0]
-                    wd = herm[sub, node, 1]
-                    wgt = 1.0 if (stage == 0 or stage == 3) else 2.0
-                    nxt = 0.5 * h if stage < 2 else h
-                    src = y if stage == 0 else yt
-                    for j in range(nb):
-                        i = i0 + j
-                        zl = wz[0] * road0[0, i] + wz[1] * road0[2, i] + wz[2] * road1[0, i] + wz[3] * road1[2, i]
-                        zr = wz[0] * road0[1, i] + wz[1] * road0[3, i] + wz[2] * road1[1, i] + wz[3] * road1[3, i]
-                        zld = wd[0] * road0[0, i] + wd[1] * road0[2, i] + wd[2] * road1[0, i] + wd[3] * road1[2, i]
-                        zrd = wd[0] * road0[1, i] + wd[1] * road0[3, i] + wd[2] * road1[1, i] + wd[3] * road1[3, i]
-                        r = _eval(params, i, src[0, j], src[1, j], src[2, j], src[3, j], src[4, j],
-                                  src[5, j], src[6, j], src[7, j], src[8, j], src[9, j],
-                                  src[10, j], src[11, j], zl, zr, zld, zrd, spool_cmd[i])
-                        for k in range(N_TRUCK_STATE):
-                            if stage == 0:
-                                acc[k, j] = r[k]
-                            else:
-                                acc[k, j] += wgt * r[k]
-                            if stage < 3:
-                                yt[k, j] = y[k, j] + nxt * r[k]
-                for j in range(nb):
-                    for k in range(N_TRUCK_STATE):
-                        y[k, j] += (h / 6.0) * acc[k, j]
-                    prel = params[_PREL, i0 + j]
-                    y[10, j] = min(max(y[10, j], -prel), prel)
-                    xvm = params[_XVMAX, i0 + j]
-                    y[11, j] = min(max(y[11, j], -xvm), xvm)
-            for j in range(nb):
-                i = i0 + j
-                r = _eval(params, i, y[0, j], y[1, j], y[2, j], y[3, j], y[4, j],
-                          y[5, j], y[6, j], y[7, j], y[8, j], y[9, j], y[10, j], y[11, j],
-                          road1[0, i], road1[1, i], road1[2, i], road1[3, i], spool_cmd[i])
-                for k in range(N_TRUCK_STATE):
-                    state[k, i] = y[k, j]
-                for k in range(N_TRUCK_OUT):
-                    out[k, i] = r[N_TRUCK_STATE + k]
-
+                w = herm[sub]
+                # stage road inputs at nodes 0, 1/2, 1
+                zl0 = w[0,0,0]*a0 + w[0,0,1]*a2 + w[0,0,2]*b0 + w[0,0,3]*b2
+                zr0 = w[0,0,0]*a1 + w[0,0,1]*a3 + w[0,0,2]*b1 + w[0,0,3]*b3
+                zld0 = w[0,1,0]*a0 + w[0,1,1]*a2 + w[0,1,2]*b0 + w[0,1,3]*b2
+                zrd0 = w[0,1,0]*a1 + w[0,1,1]*a3 + w[0,1,2]*b1 + w[0,1,3]*b3
+                zl1 = w[1,0,0]*a0 + w[1,0,1]*a2 + w[1,0,2]*b0 + w[1,0,3]*b2
+                zr1 = w[1,0,0]*a1 + w[1,0,1]*a3 + w[1,0,2]*b1 + w[1,0,3]*b3
+                zld1 = w[1,1,0]*a0 + w[1,1,1]*a2 + w[1,1,2]*b0 + w[1,1,3]*b2
+                zrd1 = w[1,1,0]*a1 + w[1,1,1]*a3 + w[1,1,2]*b1 + w[1,1,3]*b3
+                zl2 = w[2,0,0]*a0 + w[2,0,1]*a2 + w[2,0,2]*b0 + w[2,0,3]*b2
+                zr2 = w[2,0,0]*a1 + w[2,0,1]*a3 + w[2,0,2]*b1 + w[2,0,3]*b3
+                zld2 = w[2,1,0]*a0 + w[2,1,1]*a2 + w[2,1,2]*b0 + w[2,1,3]*b2
+                zrd2 = w[2,1,0]*a1 + w[2,1,1]*a3 + w[2,1,2]*b1 + w[2,1,3]*b3
+                k = _eval(params, i, y0,y1,y2,y3,y4,y5,y6,y7,y8,y9,y10,y11, zl0,zr0,zld0,zrd0,u)
+                hh = 0.5*h
+                l = _eval(params, i, y0+hh*k[0],y1+hh*k[1],y2+hh*k[2],y3+hh*k[3],y4+hh*k[4],y5+hh*k[5],y6+hh*k[6],y7+hh*k[7],y8+hh*k[8],y9+hh*k[9],y10+hh*k[10],y11+hh*k[11], zl1,zr1,zld1,zrd1,u)
+                m = _eval(params, i, y0+hh*l[0],y1+hh*l[1],y2+hh*l[2],y3+hh*l[3],y4+hh*l[4],y5+hh*l[5],y6+hh*l[6],y7+hh*l[7],y8+hh*l[8],y9+hh*l[9],y10+hh*l[10],y11+hh*l[11], zl1,zr1,zld1,zrd1,u)
+                q = _eval(params, i, y0+h*m[0],y1+h*m[1],y2+h*m[2],y3+h*m[3],y4+h*m[4],y5+h*m[5],y6+h*m[6],y7+h*m[7],y8+h*m[8],y9+h*m[9],y10+h*m[10],y11+h*m[11], zl2,zr2,zld2,zrd2,u)
+                c = h/6.0
+                y0 += c*(k[0]+2*l[0]+2*m[0]+q[0]); y1 += c*(k[1]+2*l[1]+2*m[1]+q[1]); y2 += c*(k[2]+2*l[2]+2*m[2]+q[2])
+                y3 += c*(k[3]+2*l[3]+2*m[3]+q[3]); y4 += c*(k[4]+2*l[4]+2*m[4]+q[4]); y5 += c*(k[5]+2*l[5]+2*m[5]+q[5])
+                y6 += c*(k[6]+2*l[6]+2*m[6]+q[6]); y7 += c*(k[7]+2*l[7]+2*m[7]+q[7]); y8 += c*(k[8]+2*l[8]+2*m[8]+q[8])
+                y9 += c*(k[9]+2*l[9]+2*m[9]+q[9])
+                y10 = min(max(y10 + c*(k[10]+2*l[10]+2*m[10]+q[10]), -prel), prel)
+                y11 = min(max(y11 + c*(k[11]+2*l[11]+2*m[11]+q[11]), -xvm), xvm)
+            r = _eval(params, i, y0,y1,y2,y3,y4,y5,y6,y7,y8,y9,y10,y11, b0,b1,b2,b3,u)
+            state[0,i]=y0; state[1,i]=y1; state[2,i]=y2; state[3,i]=y3; state[4,i]=y4; state[5,i]=y5
+            state[6,i]=y6; state[7,i]=y7; state[8,i]=y8; state[9,i]=y9; state[10,i]=y10; state[11,i]=y11
+            for kk in range(N_TRUCK_OUT):
+                out[kk, i] = r[12+kk]
     return step
 
-
-_truck_step_serial = njit(cache=True)(_make_step(False))
-_truck_step_parallel = njit(cache=True, parallel=True)(_make_step(True))
+_truck_step_serial = njit(cache=True)(_make_step())
+_truck_step_parallel = njit(cache=True, parallel=True)(_make_step())
 _PARALLEL_MIN_N = 256
 _HERM_CACHE: dict[tuple[int, float], np.ndarray] = {}
 
