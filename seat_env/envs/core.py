@@ -20,7 +20,10 @@ from ..dynamics.truck import N_TRUCK_STATE, TRUCK_OUTPUT_NAMES, truck_outputs, t
 from ..metrics import CausalWeighting, EpisodeMetricsAccumulator
 from ..params import RANDOMIZATION, ModelParams, pack_seat_only, pack_truck, randomization_bounds, sample_params
 from ..road import make_excitation, make_reference
+from ._shell import INFO_ROWS, finish_step
 from .config import TaskConfig
+
+_ROW = {name: k for k, name in enumerate(INFO_ROWS)}
 
 __all__ = ["SeatSimulation", "TERMINATION_PENALTY", "observation_table", "DEFAULT_SUBSTEPS"]
 
@@ -133,6 +136,8 @@ class SeatSimulation:
             self.force_limit = config.max_force
             self.action_scale = config.max_force
         self.stroke_limit = base.seat.stroke_limit
+        w = config.reward_weights
+        self._weights = np.array([w.tracking, w.comfort, w.chattering, w.effort])
         self.comfort_filter = CausalWeighting("Wk", 1.0 / self.dt, n)
         self.metrics = EpisodeMetricsAccumulator(
             n, self.dt, t_reach=config.t_reach, f_c=config.chattering_cutoff_hz,
@@ -225,6 +230,10 @@ class SeatSimulation:
     def validate_actions(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Check shape and finiteness; clip finite out-of-range values to [-1, 1]."""
         a = np.asarray(actions, dtype=np.float64)
+        if self.n == 1 and a.shape == (1,):
+            v = float(a[0])
+            if math.isfinite(v):  # fast path of the single env
+                return np.array([min(max(v, -1.0), 1.0)]), np.array([abs(v) > 1.0])
         if a.shape not in ((self.n, 1), (self.n,)) or (a.ndim == 1 and self.n != a.shape[0]):
             expected = "(1,)" if self.n == 1 else f"({self.n}, 1)"
             raise ValueError(f"action must have shape {expected}, got {np.shape(actions)}")
@@ -247,76 +256,47 @@ class SeatSimulation:
         else:
             applied = a
         command = applied * self.action_scale
-        t0 = self.t
-        t1 = t0 + self.dt
+        t1 = self.t + self.dt
         knots0 = self.knots
         knots1 = self._knots_at(t1, out=np.empty_like(knots0))
         if self.truck:
             truck_step(self.state, self.params, knots0, knots1, command, self.dt, self.n_sub, out=self.out)
-            self.floor_accel = self.out[_OUT["floor_accel"]].copy()
-            force = self.out[_OUT["actuator_force"]]
-            floor_pos = self.out[_OUT["floor_pos"]]
-            floor_vel = self.out[_OUT["floor_vel"]]
-            load_pressure = self.state[10]
-            spool = self.state[11]
-            load_flow = self.out[_OUT["load_flow"]]
         else:
             seat_only_step(self.state, self.params, knots0, knots1, command, self.dt, self.n_sub,
                            nonlinear=cfg.seat_force_law == "nonlinear", out=self.out)
-            self.floor_accel = (knots1[1] - knots0[1]) / self.dt
-            force = command
-            floor_pos = knots1[0]
-            floor_vel = knots1[1]
-            load_pressure = np.zeros(self.n)
-            spool = np.zeros(self.n)
-            load_flow = None
+        self.steps += 1
+        x_hd, xdot_hd, xddot_hd = self.reference.sample(t1)
+        a_wk = self.comfort_filter.step(self.out[0])
+        info_rows = np.empty((len(INFO_ROWS), self.n))
+        reward = np.empty(self.n)
+        terminated = np.empty(self.n, dtype=bool)
+        truncated = np.empty(self.n, dtype=bool)
+        end_stop = np.empty(self.n, dtype=bool)
+        nonphysical = np.empty(self.n, dtype=bool)
+        obs = np.empty((self.n, self.n_obs), dtype=np.float32)
+        finish_step(self.truck, self.state, self.out, knots0, knots1, self.dt, t1, self.excitation.frequency_hz(t1),
+                    a, self.prev_action, command, x_hd, xdot_hd, xddot_hd, a_wk, self._weights,
+                    self.force_limit, self.stroke_limit, cfg.terminate_on_end_stop, self.steps, cfg.n_steps,
+                    MAX_COST, TERMINATION_PENALTY, NONPHYSICAL_DISPLACEMENT,
+                    self._noise, self._noise_pos, self._noise_std is not None, self.obs_scale, OBS_BOUND,
+                    cfg.observation_mode == "full_state", cfg.episode_duration,
+                    info_rows, obs, reward, terminated, truncated, end_stop, nonphysical)
+        if self._noise_std is not None:
+            for i in np.flatnonzero(self._noise_pos >= self._noise_chunk):
+                self._refill_noise(int(i))
         self.knots = knots1
         self.t = t1
-        self.steps += 1
-        x_h = self.state[0] if not self.truck else self.state[4]
-        xdot_h = self.state[1] if not self.truck else self.state[9]
-        seat_accel = self.out[0]
-        stroke = x_h - floor_pos
-        x_hd, xdot_hd, xddot_hd = self.reference.sample(t1)
-        error = x_h - x_hd
-
-        # reward: exp(-cost), each cost term reported
-        w = cfg.reward_weights
-        a_wk = self.comfort_filter.step(seat_accel)
-        d_action = a - self.prev_action
-        c_track = w.tracking * (error / 0.01) ** 2
-        c_comfort = w.comfort * a_wk**2
-        c_chatter = w.chattering * d_action**2
-        c_effort = w.effort * (force / self.force_limit) ** 2
-        cost = c_track + c_comfort + c_chatter + c_effort
-        # cost capped at MAX_COST so the reward stays > 0 (even as float32) for huge errors
-        reward = np.exp(-np.minimum(cost, MAX_COST))
-
-        finite = np.isfinite(self.state).all(axis=0)
-        displaced = np.abs(self.state[:5] if self.truck else self.state[:1]).max(axis=0)
-        nonphysical = ~finite | (displaced > NONPHYSICAL_DISPLACEMENT)
-        end_stop = np.abs(stroke) > self.stroke_limit
-        terminated = nonphysical | (end_stop & cfg.terminate_on_end_stop)
-        reward = np.where(terminated, TERMINATION_PENALTY, reward)
-        truncated = (self.steps >= cfg.n_steps) & ~terminated
-        if np.any(nonphysical):
-            self.state[:, nonphysical] = np.nan_to_num(self.state[:, nonphysical], nan=0.0, posinf=0.0, neginf=0.0)
-
-        self.metrics.update(t1, x_h, x_hd, seat_accel, self.floor_accel, force, stroke=stroke,
-                            load_pressure=load_pressure if self.truck else None,
-                            load_flow=load_flow)
         self.prev_action = a
-        measured = np.stack([x_h, xdot_h, x_hd, xdot_hd, xddot_hd, floor_pos, floor_vel, self.floor_accel,
-                             stroke, load_pressure, spool, a])
-        self._write_obs(measured)
-        # 0 where no sweep drives the excitation (NaN would make equal infos compare unequal)
-        freq = np.nan_to_num(self.excitation.frequency_hz(t1), nan=0.0)
-        info = dict(t=t1, x_h=x_h, x_hd=x_hd, tracking_error=error, seat_accel=seat_accel, x_s=floor_pos,
-                    floor_accel=self.floor_accel, actuator_force=force, load_pressure=load_pressure,
-                    spool_position=spool, stroke=stroke, excitation_freq_hz=freq,
-                    action_applied=command, action_clipped=clipped, end_stop=end_stop, nonphysical=nonphysical,
-                    cost_tracking=c_track, cost_comfort=c_comfort, cost_chattering=c_chatter, cost_effort=c_effort)
-        return reward, terminated, truncated, info
+        self.last_obs = obs
+        self.floor_accel = info_rows[_ROW["floor_accel"]]
+        r = {name: info_rows[k] for k, name in enumerate(INFO_ROWS)}
+        self.metrics.update(t1, r["x_h"], r["x_hd"], r["seat_accel"], r["floor_accel"], r["actuator_force"],
+                            stroke=r["stroke"], load_pressure=r["load_pressure"] if self.truck else None,
+                            load_flow=r["load_flow"] if self.truck else None)
+        r["action_clipped"] = clipped
+        r["end_stop"] = end_stop
+        r["nonphysical"] = nonphysical
+        return reward, terminated, truncated, r
 
     def observe_reset(self) -> np.ndarray:
         """Observation right after a reset (all envs; uses current state and t)."""

@@ -1,0 +1,207 @@
+"""Training pipeline: short SB3 runs on every task, determinism, wrappers, resume, loading."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("yaml")
+
+import baselines  # noqa: E402
+from seat_env.envs import TASK_IDS  # noqa: E402
+from seat_env.envs.sb3 import make_sb3_vec_env  # noqa: E402
+from train import agents, training  # noqa: E402
+from train.residual import DecimationVecEnv, LearnedPolicy, ResidualVecEnv, combine  # noqa: E402
+
+#: A tiny PPO config: 2 envs x 64 steps per update, 0.3 s episodes, evaluation every 128 steps.
+TINY = {
+    "num_envs": 2,
+    "env_kwargs": {"episode_duration": 0.3},
+    "normalize": {"obs": True},
+    "policy_kwargs": {"net_arch": [16, 16]},
+    "algo_kwargs": {"n_steps": 64, "batch_size": 64, "n_epochs": 2},
+    "eval": {"freq": 128, "episodes": 2, "seed": 5000, "baseline_reference": None},
+    "checkpoint": {"freq": 128},
+    "log_formats": ["csv", "tensorboard"],
+}
+
+
+def _train(tmp, env_id="SeatEnv/TruckSeat-v0", steps=256, seed=0, algo="ppo", **over):
+    base = TINY if algo == "ppo" else {k: v for k, v in TINY.items() if k != "algo_kwargs"}
+    cfg = training.merge_config(base, over)
+    return training.train(algo, env_id, cfg, seed=seed, total_timesteps=steps, out_dir=tmp, progress=False, verbose=0)
+
+
+@pytest.mark.parametrize("env_id", TASK_IDS)
+def test_short_training_every_id(tmp_path, env_id):
+    best = _train(tmp_path / "run", env_id=env_id, steps=256)
+    assert best.is_file()
+    out = best.parent
+    for name in ("config.yaml", "versions.json", "best_model.json", "final_model.zip",
+                 "best_model_vecnormalize.pkl", "eval/evaluations.npz"):
+        assert (out / name).exists(), name
+    assert list((out / "logs" / "run0").glob("events.out.tfevents*"))
+    assert (out / "logs" / "run0" / "progress.csv").stat().st_size > 0
+    versions = json.loads((out / "versions.json").read_text())
+    assert {"python", "seat_env", "stable_baselines3", "torch", "gymnasium", "numpy"} <= set(versions)
+    assert training.latest_checkpoint(out)[1] == 256
+
+
+def test_training_seed_determinism(tmp_path):
+    r = []
+    for k in range(2):
+        _train(tmp_path / f"r{k}", steps=128, seed=3)
+        r.append(np.load(tmp_path / f"r{k}" / "eval" / "evaluations.npz")["results"][0])
+    np.testing.assert_allclose(r[0], r[1], rtol=0, atol=1e-6)
+    _train(tmp_path / "other", steps=128, seed=4)
+    assert not np.allclose(np.load(tmp_path / "other" / "eval" / "evaluations.npz")["results"][0], r[0])
+
+
+def test_config_overrides_and_checks(tmp_path):
+    cfg = training.apply_overrides({"a": {"b": 1}}, ["a.b=2.5", "a.c=[64, 64]", "d.e=true", "f=smc"])
+    assert cfg == {"a": {"b": 2.5, "c": [64, 64]}, "d": {"e": True}, "f": "smc"}
+    with pytest.raises(ValueError):
+        training.parse_overrides(["novalue"])
+    with pytest.raises(ValueError, match="seed"):
+        _train(tmp_path / "x", seed=50)
+    with pytest.raises(ValueError, match="eval"):
+        _train(tmp_path / "y", eval={"seed": 10_000})
+    with pytest.raises(ValueError, match="unknown config"):
+        _train(tmp_path / "z", learning_rate=1.0)
+    for algo in training.ALGOS:
+        for env_id in ("SeatEnv/PaperSeat-v0", "SeatEnv/TruckSeatRandom-v0"):
+            cfg = training.load_config(training.default_config_path(algo, env_id))
+            assert cfg["algo"] == algo
+            training._check_config(training.merge_config(training.DEFAULTS, {k: v for k, v in cfg.items()
+                                                                               if k != "algo"}), 0)
+
+
+def test_decimation_repeats_action():
+    k = 4
+    seen = []
+    inner = make_sb3_vec_env("TruckSeat", num_envs=2, seed=7, episode_duration=0.1)
+    orig = inner.step_async
+    inner.step_async = lambda a: (seen.append(np.array(a)), orig(a))[1]
+    dec = DecimationVecEnv(inner, k)
+    ref = make_sb3_vec_env("TruckSeat", num_envs=2, seed=7, episode_duration=0.1)
+    dec.reset()
+    ref.reset()
+    a = np.array([[0.3], [-0.2]], dtype=np.float32)
+    obs, rew, done, _ = dec.step(a)
+    assert len(seen) == k and all(np.array_equal(s, a) for s in seen)
+    total = np.zeros(2, dtype=np.float32)
+    for _ in range(k):
+        o, r, _, _ = ref.step(a)
+        total += r
+    np.testing.assert_array_equal(obs, o)
+    np.testing.assert_allclose(rew, total, rtol=1e-6)
+    # episode end inside a window: 100 steps = 25 windows exactly; ends are reported
+    ends = 0
+    for _ in range(30):
+        _, _, done, infos = dec.step(a)
+        ends += int(done.sum())
+        assert all("episode_metrics" in infos[i] for i in np.flatnonzero(done))
+    assert ends == 2
+
+
+def test_residual_zero_action_equals_smc_qft():
+    n = 3
+    env = ResidualVecEnv(make_sb3_vec_env("TruckSeatRandom", num_envs=n, seed=11, episode_duration=0.05),
+                         residual_scale=0.2)
+    ref = make_sb3_vec_env("TruckSeatRandom", num_envs=n, seed=11, episode_duration=0.05)
+    obs_r = env.reset()
+    obs_b = ref.reset()
+    pol = baselines.make("smc_qft")
+    pol.reset(ref.venv.sim.nominal_params(), n)
+    start = np.ones(n, dtype=bool)
+    for _ in range(120):  # crosses two episode ends (50 steps each)
+        base, _ = pol.predict(obs_b, episode_start=start)
+        obs_r, _, d_r, _ = env.step(np.zeros((n, 1), np.float32))
+        np.testing.assert_array_equal(env.last_action, base)
+        obs_b, _, d_b, _ = ref.step(base)
+        np.testing.assert_array_equal(obs_r, obs_b)
+        np.testing.assert_array_equal(d_r, d_b)
+        start = d_b
+    assert combine(np.array([0.9]), np.array([1.0]), 0.2)[0, 0] == 1.0
+    np.testing.assert_allclose(combine(np.array([0.1]), np.array([-3.0]), 0.2), [[-0.1]], atol=1e-7)
+
+
+def test_resume_continues_timesteps(tmp_path):
+    out = tmp_path / "run"
+    _train(out, steps=256)
+    assert training.latest_checkpoint(out)[1] == 256
+    _train(out, steps=512)
+    assert training.latest_checkpoint(out)[1] == 512
+    assert json.loads((out / "best_model.json").read_text())["num_timesteps"] == 512
+    assert (out / "logs" / "run1" / "progress.csv").exists()
+    steps = np.load(out / "eval" / "evaluations.npz")["timesteps"]
+    assert steps.max() == 512
+    with pytest.raises(ValueError, match="different run"):
+        _train(out, steps=768, seed=1)
+
+
+def test_saved_residual_model_loads_and_is_deterministic(tmp_path):
+    from train.evaluate import evaluate
+
+    best = _train(tmp_path / "run", steps=128, residual={"enabled": True, "scale": 0.2}, decimation=2)
+    pol = agents.load_path(best)
+    assert isinstance(pol, LearnedPolicy) and pol.residual["scale"] == 0.2 and pol.decimation == 2
+    runs = []
+    for _ in range(2):
+        env = make_sb3_vec_env("TruckSeat", num_envs=2, seed=10_000, episode_duration=0.1).venv
+        obs, info = env.reset(seed=10_000)
+        pol.reset(info["nominal_params"], 2)
+        acts, start = [], np.ones(2, dtype=bool)
+        for _ in range(100):
+            a, _ = pol.predict(obs, episode_start=start)
+            acts.append(a)
+            obs, _, term, trunc, _ = env.step(a)
+            start = term | trunc
+        runs.append(np.array(acts))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert np.all(np.abs(runs[0]) <= 1.0)
+    recs = evaluate("SeatEnv/TruckSeat-v0", pol, 2, 10_000, env_kwargs={"episode_duration": 0.1}, progress=False)
+    assert len(recs) == 2 and recs[0]["steps"] == 100
+
+
+def test_agents_registry():
+    names = agents.available()
+    assert isinstance(names, list)
+    with pytest.raises(ValueError, match="unknown learned agent"):
+        agents.resolve("no-such-agent")
+    for name in names:
+        assert agents.resolve(name).is_file()
+        meta = agents.metadata(name)
+        assert {"command", "num_timesteps", "wall_time_s", "machine"} <= set(meta)
+
+
+def test_cli_main(tmp_path, capsys):
+    rc = training.main(["--algo", "ppo", "--env", "PaperSeat", "--seed", "2", "--total-timesteps", "128",
+                        "--out", str(tmp_path / "cli"), "--no-progress", "--quiet",
+                        "--set", "num_envs=2", "--set", "env_kwargs.episode_duration=0.2",
+                        "--set", "algo_kwargs={n_steps: 64, batch_size: 64, n_epochs: 1}",
+                        "--set", "eval.freq=64", "--set", "eval.episodes=1", "--set", "eval.baseline_reference=null",
+                        "--set", "log_formats=[csv]"])
+    assert rc == 0
+    assert (tmp_path / "cli" / "best_model.zip").is_file()
+    assert training.main(["--algo", "ppo", "--env", "NoSuchTask", "--out", str(tmp_path / "bad")]) == 2
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_off_policy_smoke_and_resume(tmp_path, algo):
+    over = {"algo_kwargs": {"learning_starts": 64, "buffer_size": 2000, "batch_size": 32, "train_freq": 8,
+                            "gradient_steps": 1},
+            "policy_kwargs": {"net_arch": [16, 16]}, "decimation": 2,
+            "checkpoint": {"freq": 128, "save_replay_buffer": True}}
+    if algo == "td3":
+        over["action_noise"] = {"type": "normal", "std": 0.1}
+    out = tmp_path / algo
+    _train(out, steps=128, algo=algo, **over)
+    assert list((out / "checkpoints").glob("model_replay_buffer_*_steps.pkl"))
+    _train(out, steps=256, algo=algo, **over)
+    assert training.latest_checkpoint(out)[1] == 256
+    pol = agents.load_path(out / "best_model.zip")
+    assert pol.decimation == 2 and pol.residual is None

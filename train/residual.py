@@ -1,0 +1,189 @@
+"""VecEnv wrappers for training (residual learning, decimation) and the matching deployable policy.
+
+* :class:`ResidualVecEnv` — the agent's action ``a ∈ [-1, 1]`` is a bounded correction of a
+  reference controller (``smc_qft`` by default)::
+
+      u = clip(u_baseline(obs) + residual_scale · clip(a, -1, 1), -1, 1)
+
+  The baseline is reset with the env's ``nominal_params`` (what a real controller may know) and
+  sees every physics step's raw observation, with the done mask of the previous step as
+  ``episode_start`` (the adapter resets finished envs in the same step, so the observation
+  after a done is the new episode's first).
+* :class:`DecimationVecEnv` — the agent acts every ``k`` physics steps: its action is held
+  (repeated) ``k`` times and the ``k`` rewards are summed. An env whose episode ends inside a
+  window reports the end (``done``, ``terminal_observation``, ``episode_metrics``) at the end of
+  the window; its reward counts only up to the done, and the remaining physics steps of the
+  window already run its next episode with the held action.
+* :class:`LearnedPolicy` — an SB3 model plus its observation normalisation, decimation and
+  residual combination as a policy with the benchmark's protocol (``reset(nominal_params,
+  n_envs)``, ``predict(obs) -> (actions, None)``), usable by :func:`train.evaluate.evaluate`.
+
+Wrapper order used by :mod:`train.training` (inner → outer)::
+
+    SeatSB3VecEnv → ResidualVecEnv → DecimationVecEnv → VecMonitor → VecNormalize
+
+so the baseline always reads raw observations at the physics rate and the logged episode
+returns are the env's own (un-normalised) rewards summed over physics steps.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+import baselines
+
+__all__ = ["ResidualVecEnv", "DecimationVecEnv", "LearnedPolicy", "combine", "nominal_params_of"]
+
+
+def combine(base_action: np.ndarray, agent_action: np.ndarray, scale: float) -> np.ndarray:
+    """``clip(base + scale · clip(agent, -1, 1), -1, 1)`` as float32 ``(N, 1)``."""
+    a = np.clip(np.asarray(agent_action, dtype=np.float64).reshape(-1, 1), -1.0, 1.0)
+    b = np.asarray(base_action, dtype=np.float64).reshape(-1, 1)
+    return np.clip(b + float(scale) * a, -1.0, 1.0).astype(np.float32)
+
+
+def nominal_params_of(venv: VecEnv) -> dict[str, Any]:
+    """The ``nominal_params`` of the native batched env under (any stack of) SB3 wrappers."""
+    v: Any = venv
+    while not hasattr(v, "venv") or not hasattr(getattr(v, "venv"), "sim"):
+        if not hasattr(v, "venv"):
+            raise TypeError(f"{type(venv).__name__} does not wrap a seat_env SB3 adapter")
+        v = v.venv
+    return v.venv.sim.nominal_params()
+
+
+class ResidualVecEnv(VecEnvWrapper):
+    """Agent action = bounded residual added to a reference controller's action (see module doc)."""
+
+    def __init__(self, venv: VecEnv, residual_scale: float = 0.2, baseline: str = "smc_qft",
+                 baseline_kwargs: Mapping[str, Any] | None = None):
+        super().__init__(venv)
+        if not (np.isfinite(residual_scale) and residual_scale >= 0):
+            raise ValueError(f"residual_scale must be a finite number >= 0, got {residual_scale!r}")
+        self.residual_scale = float(residual_scale)
+        self.baseline_name = baseline
+        self.baseline = baselines.make(baseline, **dict(baseline_kwargs or {}))
+        self._obs: np.ndarray | None = None
+        self._start = np.ones(self.num_envs, dtype=bool)
+        self.last_baseline_action: np.ndarray | None = None
+        self.last_action: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        obs = self.venv.reset()
+        self.baseline.reset(nominal_params_of(self.venv), self.num_envs)
+        self._obs = obs
+        self._start = np.ones(self.num_envs, dtype=bool)
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        if self._obs is None:
+            raise RuntimeError("ResidualVecEnv.reset() must be called before step()")
+        base, _ = self.baseline.predict(self._obs, episode_start=self._start)
+        self.last_baseline_action = np.asarray(base, dtype=np.float32).reshape(self.num_envs, 1)
+        self.last_action = combine(base, actions, self.residual_scale)
+        self.venv.step_async(self.last_action)
+
+    def step_wait(self):
+        obs, rew, done, infos = self.venv.step_wait()
+        self._obs = obs
+        self._start = np.asarray(done, dtype=bool).copy()
+        return obs, rew, done, infos
+
+
+class DecimationVecEnv(VecEnvWrapper):
+    """Hold each agent action for ``k`` physics steps and sum the rewards (see module doc)."""
+
+    def __init__(self, venv: VecEnv, k: int):
+        super().__init__(venv)
+        if not isinstance(k, (int, np.integer)) or k < 1:
+            raise ValueError(f"decimation must be a positive int, got {k!r}")
+        self.k = int(k)
+        self._actions: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        return self.venv.reset()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self):
+        n = self.num_envs
+        total = np.zeros(n, dtype=np.float32)
+        ended = np.zeros(n, dtype=bool)
+        out_infos: list[dict[str, Any]] = [{} for _ in range(n)]
+        obs = None
+        for _ in range(self.k):
+            obs, rew, done, infos = self.venv.step(self._actions)
+            live = ~ended
+            total[live] += np.asarray(rew, dtype=np.float32)[live]
+            for i in np.flatnonzero(np.asarray(done, dtype=bool) & live):
+                out_infos[i] = dict(infos[i])
+            for i in np.flatnonzero(live & ~np.asarray(done, dtype=bool)):
+                out_infos[i] = dict(infos[i])
+            ended |= np.asarray(done, dtype=bool)
+        return obs, total, ended, out_infos
+
+
+class LearnedPolicy:
+    """An SB3 model as a benchmark policy: obs normalisation → agent → decimation → residual.
+
+    Parameters
+    ----------
+    model : a loaded SB3 model (``predict`` on normalised observations).
+    obs_normalizer : a ``VecNormalize`` (``training=False``) or ``None``.
+    decimation : the agent acts every ``decimation`` steps (per env, counted from its episode
+        start); between, its last action is held.
+    residual : ``None`` or ``{"baseline": "smc_qft", "scale": 0.2, "baseline_kwargs": {}}``.
+    """
+
+    def __init__(self, model: Any, obs_normalizer: Any = None, decimation: int = 1,
+                 residual: Mapping[str, Any] | None = None, name: str = "learned"):
+        self.model = model
+        self.obs_normalizer = obs_normalizer
+        self.decimation = int(decimation)
+        self.residual = dict(residual) if residual else None
+        self.name = name
+        self.baseline = (baselines.make(self.residual.get("baseline", "smc_qft"),
+                                        **dict(self.residual.get("baseline_kwargs") or {}))
+                         if self.residual else None)
+        self._held: np.ndarray | None = None
+        self._count: np.ndarray | None = None
+
+    def reset(self, nominal_params: Mapping[str, Any], n_envs: int = 1) -> None:
+        if self.baseline is not None:
+            self.baseline.reset(nominal_params, n_envs)
+        self._held = None
+        self._count = None
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        if single:
+            obs = obs[None, :]
+        n = obs.shape[0]
+        if self._held is None or self._held.shape[0] != n:
+            self._held = np.zeros((n, 1), dtype=np.float32)
+            self._count = np.zeros(n, dtype=np.int64)
+            start = np.ones(n, dtype=bool)
+        else:
+            start = (np.zeros(n, dtype=bool) if episode_start is None
+                     else np.asarray(episode_start, dtype=bool).reshape(n))
+        assert self._count is not None
+        self._count[start] = 0
+        act_now = (self._count % self.decimation) == 0
+        if act_now.any():
+            nobs = self.obs_normalizer.normalize_obs(obs) if self.obs_normalizer is not None else obs
+            a, _ = self.model.predict(nobs, deterministic=deterministic)
+            a = np.asarray(a, dtype=np.float32).reshape(n, 1)
+            self._held[act_now] = a[act_now]
+        self._count += 1
+        if self.baseline is not None:
+            base, _ = self.baseline.predict(obs, episode_start=start)
+            action = combine(base, self._held, float(self.residual.get("scale", 0.2)))  # type: ignore[union-attr]
+        else:
+            action = np.clip(self._held, -1.0, 1.0).astype(np.float32)
+        return (action[0] if single else action.copy()), state
