@@ -199,16 +199,12 @@ def _sidecar_meta(model_path: Path) -> dict:
     return meta if isinstance(meta, dict) else {}
 
 
-def _resolve_learned(name: str) -> str:
+def _agents_module(name: str) -> Any:
     try:
-        agents = importlib.import_module("train.agents")
+        return importlib.import_module("train.agents")
     except ImportError as exc:
         raise ValueError(f"policy 'learned:{name}': no learned agents are shipped yet "
                          f"(train.agents is missing: {exc})") from None
-    resolve = getattr(agents, "resolve", None)
-    if resolve is None:
-        raise ValueError(f"policy 'learned:{name}': train.agents has no resolve(name) function")
-    return str(resolve(name))
 
 
 def policy_label(policy: Any) -> str:
@@ -235,8 +231,9 @@ def resolve_policy(policy: Any, env: Any = None, algo: str | None = None,
     if spec.startswith("sb3:"):
         return load_sb3(spec[4:], algo=algo, name=spec)
     if spec.startswith("learned:"):
-        path = _resolve_learned(spec[len("learned:"):])
-        return load_sb3(path, algo=algo, name=spec)
+        # the registry rebuilds the agent as trained (normalisation, decimation, residual)
+        name = spec[len("learned:"):]
+        return _agents_module(name).load(name)
     if spec in baselines.available():
         return baselines.make(spec, env, **dict(policy_kwargs or {}))
     if spec.endswith(".zip") or Path(spec).is_file():
