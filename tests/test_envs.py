@@ -601,3 +601,34 @@ def test_render_saves_png(tmp_path):
     mpimg.imsave(path, env.render())
     back = mpimg.imread(path)
     assert back.shape[:2] == env.render().shape[:2]
+
+
+def test_staggered_autoreset_keeps_other_envs_noise_streams():
+    """One env ends early (end stop) and resets; the others' noisy observations are untouched."""
+    n, steps, seed = 3, 220, 7
+    venv = gym.make_vec("SeatEnv/TruckSeatRandom-v0", num_envs=n, episode_duration=0.5)
+    obs, _ = venv.reset(seed=seed)
+    singles = [gym.make("SeatEnv/TruckSeatRandom-v0", episode_duration=0.5) for _ in range(n)]
+    s_obs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
+    actions = np.zeros((n, 1), dtype=np.float32)
+    actions[0] = 1.0  # drives env 0 into its end stop long before the others end
+    ended_early = False
+    for _ in range(steps):
+        obs, _, term, trunc, info = venv.step(actions)
+        ended_early |= bool(term[0])
+        for i in (1, 2):
+            o, _, _, _, inf = singles[i].step(actions[i])
+            np.testing.assert_array_equal(obs[i], o)
+            assert info["x_h"][i] == inf["x_h"]
+    assert ended_early, "env 0 should have hit its end stop and reset"
+
+
+def test_next_step_reset_info_describes_the_new_episode():
+    venv = gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=2, episode_duration=0.01)
+    venv.reset(seed=0)
+    for _ in range(10):
+        _, _, _, trunc, _ = venv.step(np.zeros((2, 1), dtype=np.float32))
+    assert trunc.all()
+    _, reward, _, _, info = venv.step(np.zeros((2, 1), dtype=np.float32))
+    assert np.all(reward == 0.0)
+    assert np.all(info["t"] == 0.0) and np.all(info["x_h"] == 0.0) and np.all(info["action_applied"] == 0.0)

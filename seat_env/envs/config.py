@@ -21,6 +21,14 @@ from ..params import ModelParams
 __all__ = ["TaskConfig", "TASK_DEFAULTS", "RewardWeights", "SensorNoise", "make_config"]
 
 
+def _check_nonnegative_fields(obj: Any, option: str) -> None:
+    """Every field of the dataclass ``obj`` must be a finite number >= 0 (errors name ``option.field``)."""
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            raise ValueError(f"{option}.{f.name} must be a finite number >= 0, got {v!r}")
+
+
 @dataclass(frozen=True)
 class RewardWeights:
     """Weights of the per-step cost ``c``; the reward is ``exp(−min(c, 80))`` (in (0, 1]).
@@ -39,10 +47,7 @@ class RewardWeights:
     effort: float = 0.05
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"reward_weights.{f.name} must be a finite number >= 0, got {v!r}")
+        _check_nonnegative_fields(self, "reward_weights")
 
 
 @dataclass(frozen=True)
@@ -63,10 +68,7 @@ class SensorNoise:
     spool: float = 1e-6
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"sensor_noise.{f.name} must be a finite number >= 0, got {v!r}")
+        _check_nonnegative_fields(self, "sensor_noise")
 
 
 @dataclass(frozen=True)

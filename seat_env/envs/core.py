@@ -298,39 +298,52 @@ class SeatSimulation:
         r["nonphysical"] = nonphysical
         return reward, terminated, truncated, r
 
-    def observe_reset(self) -> np.ndarray:
-        """Observation right after a reset (all envs; uses current state and t)."""
-        x_h = self.state[0] if not self.truck else self.state[4]
-        xdot_h = self.state[1] if not self.truck else self.state[9]
-        floor_pos = self.knots[0] if not self.truck else self.out[_OUT["floor_pos"]]
-        floor_vel = self.knots[1] if not self.truck else self.out[_OUT["floor_vel"]]
-        x_hd, xdot_hd, xddot_hd = self.reference.sample(self.t)
-        lp = self.state[10] if self.truck else np.zeros(self.n)
-        sp = self.state[11] if self.truck else np.zeros(self.n)
-        measured = np.stack([x_h, xdot_h, x_hd, xdot_hd, xddot_hd, floor_pos, floor_vel, self.floor_accel,
-                             x_h - floor_pos, lp, sp, self.prev_action])
-        self._write_obs(measured)
-        return self.last_obs
+    def observe_reset(self, index: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Observations ``(len(index), n_obs)`` and step-info entries of envs just reset.
 
-    def _write_obs(self, measured: np.ndarray) -> None:
+        Only the envs in ``index`` (all when None) are read, and only their noise streams move,
+        so an env's observations never depend on when the others reset.
+        """
+        idx = np.arange(self.n) if index is None else np.asarray(index, dtype=np.int64)
+        m = len(idx)
+        s = self.state[:, idx]
+        zeros = np.zeros(m)
+        if self.truck:
+            x_h, xdot_h, lp, sp = s[4], s[9], s[10], s[11]
+            floor_pos, floor_vel = self.out[_OUT["floor_pos"], idx], self.out[_OUT["floor_vel"], idx]
+            force, flow = self.out[_OUT["actuator_force"], idx], self.out[_OUT["load_flow"], idx]
+        else:
+            x_h, xdot_h, lp, sp = s[0], s[1], zeros, zeros
+            floor_pos, floor_vel = self.knots[0, idx], self.knots[1, idx]
+            force, flow = zeros, zeros
+        t = self.t[idx]
+        x_hd, xdot_hd, xddot_hd = self.reference.sample(t)
+        stroke = x_h - floor_pos
+        floor_accel = self.floor_accel[idx]
+        measured = np.stack([x_h, xdot_h, x_hd, xdot_hd, xddot_hd, floor_pos, floor_vel, floor_accel,
+                             stroke, lp, sp, self.prev_action[idx]])
         if self._noise_std is not None:
-            idx = self._noise_pos
-            measured = measured + self._noise[idx, :, np.arange(self.n)].T
-            self._noise_pos += 1
-            for i in np.flatnonzero(self._noise_pos >= self._noise_chunk):
+            measured = measured + self._noise[self._noise_pos[idx], :, idx].T
+            self._noise_pos[idx] += 1
+            for i in idx[self._noise_pos[idx] >= self._noise_chunk]:
                 self._refill_noise(int(i))
         if self.config.observation_mode == "full_state":
-            frac = self.t / self.config.episode_duration
+            frac = t / self.config.episode_duration
             if self.truck:
-                s = self.state
-                k = self.knots
+                k = self.knots[:, idx]
                 extra = np.stack([s[0], s[1], s[2], s[3], s[5], s[6], s[7], s[8], k[0], k[1], k[2], k[3], frac])
             else:
                 extra = frac[None, :]
             measured = np.concatenate([measured, extra])
-        obs = measured.T / self.obs_scale
-        np.clip(obs, -OBS_BOUND, OBS_BOUND, out=obs)
-        self.last_obs = np.nan_to_num(obs, nan=0.0).astype(np.float32)
+        obs = np.clip(measured.T / self.obs_scale, -OBS_BOUND, OBS_BOUND)
+        obs = np.nan_to_num(obs, nan=0.0).astype(np.float32)
+        self.last_obs[idx] = obs
+        info = dict(t=t, x_h=x_h, x_hd=x_hd, tracking_error=x_h - x_hd, seat_accel=self.out[0, idx], x_s=floor_pos,
+                    floor_accel=floor_accel, actuator_force=force, load_pressure=lp, spool_position=sp,
+                    stroke=stroke, excitation_freq_hz=np.nan_to_num(self.excitation.frequency_hz(t), nan=0.0),
+                    action_applied=zeros, cost_tracking=zeros, cost_comfort=zeros, cost_chattering=zeros,
+                    cost_effort=zeros, load_flow=flow, xdot_h=xdot_h, floor_vel=floor_vel)
+        return obs, info
 
     # ------------------------------------------------------------------ what controllers may know
     def nominal_params(self) -> dict[str, Any]:

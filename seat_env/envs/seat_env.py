@@ -61,7 +61,7 @@ class SeatEnv(gym.Env):
             self.sim.seed_env(0, seed)
             self._seeded = True
         self.sim.reset_envs(np.array([0]))
-        obs = self.sim.observe_reset()[0].copy()
+        obs = self.sim.observe_reset()[0][0]
         self._trace = []
         info = {"nominal_params": self.sim.nominal_params(), "true_params": self.sim.true_params[0].as_dict()}
         return obs, info

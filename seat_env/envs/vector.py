@@ -67,7 +67,7 @@ class SeatVectorEnv(VectorEnv):
             self._seeded = True
         self.sim.reset_envs(np.arange(self.num_envs))
         self._autoreset[:] = False
-        obs = self.sim.observe_reset().copy()
+        obs = self.sim.observe_reset()[0]
         info = {"nominal_params": self.sim.nominal_params(),
                 "true_params": [p.as_dict() for p in self.sim.true_params]}
         return obs, info
@@ -82,7 +82,11 @@ class SeatVectorEnv(VectorEnv):
         if mode == AutoresetMode.NEXT_STEP and self._autoreset.any():
             idx = np.flatnonzero(self._autoreset)
             sim.reset_envs(idx)
-            obs[idx] = sim.observe_reset()[idx]
+            obs[idx], first = sim.observe_reset(idx)
+            for k in INFO_KEYS:
+                info[k][idx] = first[k]
+            for k in _BOOL_KEYS:
+                info[k][idx] = False
             reward[idx] = 0.0
             terminated[idx] = False
             truncated[idx] = False
@@ -103,7 +107,7 @@ class SeatVectorEnv(VectorEnv):
                 info["final_obs"] = final_obs
                 info["_final_obs"] = done.copy()
                 sim.reset_envs(idx)
-                obs[idx] = sim.observe_reset()[idx]
+                obs[idx] = sim.observe_reset(idx)[0]
         if mode == AutoresetMode.NEXT_STEP:
             self._autoreset = done
         return obs, reward, terminated, truncated, info
