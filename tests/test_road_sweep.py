@@ -125,3 +125,19 @@ def test_deterministic_resample_is_noop():
     np.testing.assert_array_equal(before[0], after[0])
     with pytest.raises(ValueError, match="index"):
         s.resample(3, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("mode", ["integrated", "literal"])
+def test_compiled_sweep_equals_closed_form(mode):
+    """The compiled per-step kernel gives the numpy closed form of sweep_phase / _phase_and_rate."""
+    from seat_env.road.sweep import _phase_and_rate
+
+    t = np.linspace(-0.3, 7.3, 5001)
+    phase, rate = _phase_and_rate(t, mode)
+    z, zd = RoadSweep(amplitude=0.004, right_phase=0.7, mode=mode).sample(t)
+    np.testing.assert_allclose(z[0], 0.004 * np.sin(phase), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(z[1], 0.004 * np.sin(phase - 0.7), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(zd[0], 0.004 * np.cos(phase) * rate, rtol=1e-12, atol=1e-14)
+    x, xd = SprungMassSweep(amplitude=0.3, mode=mode).sample(t)
+    np.testing.assert_allclose(x[0], 0.3 * np.sin(phase), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(xd[0], 0.3 * np.cos(phase) * rate, rtol=1e-12, atol=1e-12)

@@ -51,10 +51,13 @@ def check_n_envs(value: Any) -> int:
 
 def as_time(t: Any) -> np.ndarray:
     """Return ``t`` as a 1-D float64 array (a scalar becomes shape (1,)); raise on bad shape/values."""
-    arr = np.atleast_1d(np.asarray(t, dtype=np.float64))
-    if arr.ndim != 1:
-        raise ValueError(f"t must have shape (N,), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if type(t) is np.ndarray and t.ndim == 1 and t.dtype == np.float64:
+        arr = t  # the environments' own time arrays: no conversion
+    else:
+        arr = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        if arr.ndim != 1:
+            raise ValueError(f"t must have shape (N,), got shape {arr.shape}")
+    if not np.isfinite(arr).all():
         raise ValueError("t must be finite")
     return arr
 

@@ -12,7 +12,10 @@ reproduction mode that is physically wrong.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from ._base import Excitation, as_time, check_finite
 
@@ -31,6 +34,7 @@ _F1_HZ = 9.9
 _TWO_PI = 2.0 * np.pi
 
 _MODES = ("integrated", "literal")
+_NO_OFFSET = np.zeros(1)
 
 
 def sweep_frequency_hz(t: np.ndarray) -> np.ndarray:
@@ -81,6 +85,42 @@ def sweep_phase(t: np.ndarray) -> np.ndarray:
     """
     t = np.asarray(t, dtype=np.float64)
     return _TWO_PI * (_F0_HZ * t + _F1_HZ * _int_abs_sin(t))
+
+
+@njit(cache=True)
+def _sweep_tracks(t, amplitude, offsets, literal):
+    """Compiled ``(z, ż)`` of shape (len(offsets), N): ``A sin(phase − offset)`` per track.
+
+    The same formulas as :func:`sweep_phase` and :func:`_phase_and_rate` in one call per step
+    (the environments sample the sweep every control period).
+    """
+    n = t.shape[0]
+    m = offsets.shape[0]
+    z = np.empty((m, n))
+    zd = np.empty((m, n))
+    for i in range(n):
+        ti = t[i]
+        s = math.sin(_TWO_PI * ti)
+        omega = _TWO_PI * (_F0_HZ + _F1_HZ * abs(s))
+        if literal:
+            sgn = 0.0 if s == 0.0 else (1.0 if s > 0.0 else -1.0)
+            omega_dot = _TWO_PI * _F1_HZ * _TWO_PI * math.cos(_TWO_PI * ti) * sgn
+            phase = omega * ti
+            rate = omega + ti * omega_dot
+        else:
+            a = abs(ti)
+            mm = math.floor(2.0 * a)
+            r = a - 0.5 * mm
+            integral = mm / math.pi + (1.0 - math.cos(_TWO_PI * r)) / _TWO_PI
+            if ti < 0.0:
+                integral = -integral
+            phase = _TWO_PI * (_F0_HZ * ti + _F1_HZ * integral)
+            rate = omega
+        for k in range(m):
+            ph = phase - offsets[k]
+            z[k, i] = amplitude * math.sin(ph)
+            zd[k, i] = amplitude * math.cos(ph) * rate
+    return z, zd
 
 
 def _check_mode(mode: str) -> str:
@@ -148,11 +188,7 @@ class SprungMassSweep(_SweepBase):
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(x_s, ẋ_s)`` of shape (1, N) [m, m/s] at times ``t`` of shape (N,) [s]."""
-        t = as_time(t)
-        phase, rate = _phase_and_rate(t, self.mode)
-        z = self.amplitude * np.sin(phase)
-        z_dot = self.amplitude * np.cos(phase) * rate
-        return z[None, :], z_dot[None, :]
+        return _sweep_tracks(as_time(t), self.amplitude, _NO_OFFSET, self.mode == "literal")
 
 
 class RoadSweep(_SweepBase):
@@ -184,12 +220,8 @@ class RoadSweep(_SweepBase):
                  mode: str = "integrated", n_envs: int = 1) -> None:
         super().__init__(amplitude, mode, n_envs)
         self.right_phase = check_finite("right_phase", right_phase)
+        self._offsets = np.array([0.0, self.right_phase])
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(z, ż)`` of shape (2, N) [m, m/s]: row 0 left, row 1 right."""
-        t = as_time(t)
-        phase, rate = _phase_and_rate(t, self.mode)
-        ph = np.stack((phase, phase - self.right_phase))
-        z = self.amplitude * np.sin(ph)
-        z_dot = self.amplitude * np.cos(ph) * rate
-        return z, z_dot
+        return _sweep_tracks(as_time(t), self.amplitude, self._offsets, self.mode == "literal")
