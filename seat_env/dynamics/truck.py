@@ -148,6 +148,20 @@ def _eval(p, i, xu, thu, xs, ths, xh, vu, wu, vs, ws, vh, pl, xv, zl, zr, zld, z
 
 
 @njit(cache=True)
+def _eval_rows(state, params, road_z, road_zdot, spool_cmd, first, count):
+    """Rows ``first .. first+count`` of :func:`_eval` (derivatives, then outputs) over a batch."""
+    n = state.shape[1]
+    out = np.empty((count, n))
+    for i in range(n):
+        r = _eval(params, i, state[0, i], state[1, i], state[2, i], state[3, i], state[4, i],
+                  state[5, i], state[6, i], state[7, i], state[8, i], state[9, i],
+                  state[10, i], state[11, i], road_z[0, i], road_z[1, i],
+                  road_zdot[0, i], road_zdot[1, i], spool_cmd[i])
+        for k in range(count):
+            out[k, i] = r[first + k]
+    return out
+
+
 def truck_rhs(state, params, road_z, road_zdot, spool_cmd):
     """Pure right-hand side over a batch: ``dstate/dt`` of shape (12, N).
 
@@ -159,31 +173,12 @@ def truck_rhs(state, params, road_z, road_zdot, spool_cmd):
         (row 0) and right (row 1) tracks.
     spool_cmd : (N,) spool position command ``u`` (m), saturated at the spool travel.
     """
-    n = state.shape[1]
-    out = np.empty((N_TRUCK_STATE, n))
-    for i in range(n):
-        r = _eval(params, i, state[0, i], state[1, i], state[2, i], state[3, i], state[4, i],
-                  state[5, i], state[6, i], state[7, i], state[8, i], state[9, i],
-                  state[10, i], state[11, i], road_z[0, i], road_z[1, i],
-                  road_zdot[0, i], road_zdot[1, i], spool_cmd[i])
-        for k in range(N_TRUCK_STATE):
-            out[k, i] = r[k]
-    return out
+    return _eval_rows(state, params, road_z, road_zdot, spool_cmd, 0, N_TRUCK_STATE)
 
 
-@njit(cache=True)
 def truck_outputs(state, params, road_z, road_zdot):
     """Outputs of shape (7, N), rows as ``TRUCK_OUTPUT_NAMES``, at the given state and road."""
-    n = state.shape[1]
-    out = np.empty((N_TRUCK_OUT, n))
-    for i in range(n):
-        r = _eval(params, i, state[0, i], state[1, i], state[2, i], state[3, i], state[4, i],
-                  state[5, i], state[6, i], state[7, i], state[8, i], state[9, i],
-                  state[10, i], state[11, i], road_z[0, i], road_z[1, i],
-                  road_zdot[0, i], road_zdot[1, i], 0.0)
-        for k in range(N_TRUCK_OUT):
-            out[k, i] = r[N_TRUCK_STATE + k]
-    return out
+    return _eval_rows(state, params, road_z, road_zdot, np.zeros(state.shape[1]), N_TRUCK_STATE, N_TRUCK_OUT)
 
 
 def _make_step():
