@@ -205,3 +205,91 @@ def test_off_policy_smoke_and_resume(tmp_path, algo):
     assert training.latest_checkpoint(out)[1] == 256
     pol = agents.load_path(out / "best_model.zip")
     assert pol.decimation == 2 and pol.residual is None
+
+
+def test_residual_obs_baseline_action_appends_base():
+    n = 2
+    env = ResidualVecEnv(make_sb3_vec_env("TruckSeatRandom", num_envs=n, seed=13, episode_duration=0.05),
+                         residual_scale=0.1, obs_baseline_action=True)
+    ref = make_sb3_vec_env("TruckSeatRandom", num_envs=n, seed=13, episode_duration=0.05)
+    assert env.observation_space.shape == (ref.observation_space.shape[0] + 1,)
+    obs_r = env.reset()
+    obs_b = ref.reset()
+    pol = baselines.make("smc_qft")
+    pol.reset(ref.venv.sim.nominal_params(), n)
+    start = np.ones(n, dtype=bool)
+    ends = 0
+    for _ in range(60):  # crosses one episode end (50 steps)
+        base, _ = pol.predict(obs_b, episode_start=start)
+        np.testing.assert_array_equal(obs_r[:, :-1], obs_b)
+        np.testing.assert_array_equal(obs_r[:, -1:], base)
+        assert env.observation_space.contains(obs_r[0])
+        obs_r, _, d_r, infos = env.step(np.zeros((n, 1), np.float32))
+        obs_b, _, d_b, _ = ref.step(base)
+        for i in np.flatnonzero(d_r):
+            assert infos[i]["terminal_observation"].shape == env.observation_space.shape
+            ends += 1
+        start = d_b
+    assert ends == n
+
+
+@pytest.mark.parametrize("obs_base", [False, True])
+def test_zero_init_residual_agent_is_smc_qft(tmp_path, obs_base):
+    """A zero-initialised residual agent (no learning: lr 0) reproduces smc_qft's episode exactly."""
+    from train.evaluate import evaluate
+
+    best = _train(tmp_path / "run", env_id="SeatEnv/TruckSeatRandom-v0", steps=128, zero_init=True,
+                  residual={"enabled": True, "scale": 0.2, "obs_baseline_action": obs_base},
+                  policy_kwargs={"net_arch": [16, 16], "log_std_init": -2.5},
+                  algo_kwargs={"n_steps": 64, "batch_size": 64, "n_epochs": 1, "learning_rate": 0.0})
+    pol = agents.load_path(best)
+    assert pol.residual["obs_baseline_action"] is obs_base
+    kw = {"episode_duration": 1.2, "t_reach": 0.2}
+    got = evaluate("SeatEnv/TruckSeatRandom-v0", pol, 2, 10_000, env_kwargs=kw, progress=False)
+    ref = evaluate("SeatEnv/TruckSeatRandom-v0", "smc_qft", 2, 10_000, env_kwargs=kw, progress=False)
+    for g, r in zip(got, ref):
+        for k in ("tracking_rms", "chattering_energy", "peak_force", "awk_rms"):
+            assert g["metrics"][k] == pytest.approx(r["metrics"][k], rel=1e-9, abs=1e-12), k
+    from stable_baselines3 import PPO
+
+    model = PPO.load(str(best), device="cpu")
+    assert float(np.abs(model.policy.action_net.weight.detach().numpy()).max()) == 0.0
+
+
+def test_learned_policy_matches_training_wrappers(tmp_path):
+    """LearnedPolicy (load_path) gives the same actions as the training wrapper chain on the same episode."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    best = _train(tmp_path / "run", env_id="SeatEnv/TruckSeatRandom-v0", steps=256,
+                  residual={"enabled": True, "scale": 0.1, "obs_baseline_action": True})
+    pol = agents.load_path(best)
+    cfg = training.merge_config(training.DEFAULTS, training.merge_config(
+        TINY, {"residual": {"enabled": True, "scale": 0.1, "obs_baseline_action": True}}))
+    chain = training.build_vec_env("TruckSeatRandom", cfg, 2, 10_000, {"episode_duration": 0.05})
+    chain = VecNormalize.load(str(best.with_name("best_model_vecnormalize.pkl")), chain)
+    chain.training = False
+    res = chain.venv.venv  # VecNormalize -> VecMonitor -> ResidualVecEnv
+    assert isinstance(res, ResidualVecEnv)
+    obs_n = chain.reset()
+    pol.reset(res.venv.venv.sim.nominal_params(), 2)
+    start = np.ones(2, dtype=bool)
+    for _ in range(80):
+        raw_obs = chain.get_original_obs()[:, :-1]  # the env's observation (without the base action)
+        a_pol, _ = pol.predict(raw_obs, episode_start=start)
+        a_agent, _ = pol.model.predict(obs_n, deterministic=True)
+        obs_n, _, done, _ = chain.step(a_agent)
+        np.testing.assert_allclose(res.last_action, a_pol, rtol=0, atol=1e-6)
+        start = done
+
+
+def test_shipped_agents_load_by_name():
+    from train.evaluate import evaluate, resolve_policy
+
+    for name in agents.available():
+        pol = resolve_policy(f"learned:{name}")
+        assert isinstance(pol, LearnedPolicy) and pol.residual is not None
+        meta = agents.metadata(name)
+        assert meta["env_id"] == f"SeatEnv/{name}-v0"
+        assert (agents.AGENT_DIR / f"{name}.zip").stat().st_size < 2_000_000
+        recs = evaluate(meta["env_id"], pol, 1, 10_000, env_kwargs={"episode_duration": 0.05}, progress=False)
+        assert recs[0]["steps"] == 50

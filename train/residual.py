@@ -8,7 +8,9 @@
   The baseline is reset with the env's ``nominal_params`` (what a real controller may know) and
   sees every physics step's raw observation, with the done mask of the previous step as
   ``episode_start`` (the adapter resets finished envs in the same step, so the observation
-  after a done is the new episode's first).
+  after a done is the new episode's first). With ``obs_baseline_action=True`` the baseline's
+  action for the current observation is appended to the agent's observation (one more entry,
+  in [-1, 1]), so the agent sees what it corrects.
 * :class:`DecimationVecEnv` — the agent acts every ``k`` physics steps: its action is held
   (repeated) ``k`` times and the ``k`` rewards are summed. An env whose episode ends inside a
   window reports the end (``done``, ``terminal_observation``, ``episode_metrics``) at the end of
@@ -35,7 +37,8 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 import baselines
 
-__all__ = ["ResidualVecEnv", "DecimationVecEnv", "LearnedPolicy", "combine", "nominal_params_of"]
+__all__ = ["ResidualVecEnv", "DecimationVecEnv", "LearnedPolicy", "combine", "augment_obs", "nominal_params_of",
+           "zero_init_policy"]
 
 
 def combine(base_action: np.ndarray, agent_action: np.ndarray, scale: float) -> np.ndarray:
@@ -43,6 +46,12 @@ def combine(base_action: np.ndarray, agent_action: np.ndarray, scale: float) -> 
     a = np.clip(np.asarray(agent_action, dtype=np.float64).reshape(-1, 1), -1.0, 1.0)
     b = np.asarray(base_action, dtype=np.float64).reshape(-1, 1)
     return np.clip(b + float(scale) * a, -1.0, 1.0).astype(np.float32)
+
+
+def augment_obs(obs: np.ndarray, base_action: np.ndarray) -> np.ndarray:
+    """``obs`` (N, d) with the baseline action appended as a last column (N, d + 1), float32."""
+    obs = np.asarray(obs, dtype=np.float32)
+    return np.concatenate([obs, np.asarray(base_action, dtype=np.float32).reshape(obs.shape[0], 1)], axis=1)
 
 
 def nominal_params_of(venv: VecEnv) -> dict[str, Any]:
@@ -59,38 +68,53 @@ class ResidualVecEnv(VecEnvWrapper):
     """Agent action = bounded residual added to a reference controller's action (see module doc)."""
 
     def __init__(self, venv: VecEnv, residual_scale: float = 0.2, baseline: str = "smc_qft",
-                 baseline_kwargs: Mapping[str, Any] | None = None):
-        super().__init__(venv)
+                 baseline_kwargs: Mapping[str, Any] | None = None, obs_baseline_action: bool = False):
+        self.obs_baseline_action = bool(obs_baseline_action)
+        space = venv.observation_space
+        if self.obs_baseline_action:
+            from gymnasium import spaces
+
+            space = spaces.Box(np.append(space.low, -1.0).astype(np.float32),
+                               np.append(space.high, 1.0).astype(np.float32), dtype=np.float32)
+        super().__init__(venv, observation_space=space)
         if not (np.isfinite(residual_scale) and residual_scale >= 0):
             raise ValueError(f"residual_scale must be a finite number >= 0, got {residual_scale!r}")
         self.residual_scale = float(residual_scale)
         self.baseline_name = baseline
         self.baseline = baselines.make(baseline, **dict(baseline_kwargs or {}))
-        self._obs: np.ndarray | None = None
-        self._start = np.ones(self.num_envs, dtype=bool)
+        self._base: np.ndarray | None = None
         self.last_baseline_action: np.ndarray | None = None
         self.last_action: np.ndarray | None = None
+
+    def _observe(self, obs: np.ndarray, start: np.ndarray) -> np.ndarray:
+        """Run the baseline on the new raw observation; the agent's observation (+ base action)."""
+        base, _ = self.baseline.predict(obs, episode_start=start)
+        self._base = np.asarray(base, dtype=np.float32).reshape(self.num_envs, 1)
+        return augment_obs(obs, self._base) if self.obs_baseline_action else obs
 
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
         self.baseline.reset(nominal_params_of(self.venv), self.num_envs)
-        self._obs = obs
-        self._start = np.ones(self.num_envs, dtype=bool)
-        return obs
+        return self._observe(obs, np.ones(self.num_envs, dtype=bool))
 
     def step_async(self, actions: np.ndarray) -> None:
-        if self._obs is None:
+        if self._base is None:
             raise RuntimeError("ResidualVecEnv.reset() must be called before step()")
-        base, _ = self.baseline.predict(self._obs, episode_start=self._start)
-        self.last_baseline_action = np.asarray(base, dtype=np.float32).reshape(self.num_envs, 1)
-        self.last_action = combine(base, actions, self.residual_scale)
+        self.last_baseline_action = self._base
+        self.last_action = combine(self._base, actions, self.residual_scale)
         self.venv.step_async(self.last_action)
 
     def step_wait(self):
         obs, rew, done, infos = self.venv.step_wait()
-        self._obs = obs
-        self._start = np.asarray(done, dtype=bool).copy()
-        return obs, rew, done, infos
+        done_mask = np.asarray(done, dtype=bool)
+        if self.obs_baseline_action:
+            # terminal observations get a baseline action too (for bootstrapping), without
+            # touching the baseline's state: its value is the last one of the ended episode
+            for i in np.flatnonzero(done_mask):
+                if "terminal_observation" in infos[i]:
+                    infos[i]["terminal_observation"] = np.append(infos[i]["terminal_observation"],
+                                                                 self._base[i, 0]).astype(np.float32)
+        return self._observe(obs, done_mask.copy()), rew, done, infos
 
 
 class DecimationVecEnv(VecEnvWrapper):
@@ -136,7 +160,9 @@ class LearnedPolicy:
     obs_normalizer : a ``VecNormalize`` (``training=False``) or ``None``.
     decimation : the agent acts every ``decimation`` steps (per env, counted from its episode
         start); between, its last action is held.
-    residual : ``None`` or ``{"baseline": "smc_qft", "scale": 0.2, "baseline_kwargs": {}}``.
+    residual : ``None`` or ``{"baseline": "smc_qft", "scale": 0.2, "baseline_kwargs": {},
+        "obs_baseline_action": False}`` (the last: the baseline action is appended to the
+        agent's observation, as :class:`ResidualVecEnv` does in training).
     """
 
     def __init__(self, model: Any, obs_normalizer: Any = None, decimation: int = 1,
@@ -175,15 +201,49 @@ class LearnedPolicy:
         assert self._count is not None
         self._count[start] = 0
         act_now = (self._count % self.decimation) == 0
+        base = None
+        if self.baseline is not None:
+            base, _ = self.baseline.predict(obs, episode_start=start)
         if act_now.any():
-            nobs = self.obs_normalizer.normalize_obs(obs) if self.obs_normalizer is not None else obs
+            aobs = augment_obs(obs, base) if (base is not None and self.residual.get("obs_baseline_action")) else obs  # type: ignore[union-attr]
+            nobs = self.obs_normalizer.normalize_obs(aobs) if self.obs_normalizer is not None else aobs
             a, _ = self.model.predict(nobs, deterministic=deterministic)
             a = np.asarray(a, dtype=np.float32).reshape(n, 1)
             self._held[act_now] = a[act_now]
         self._count += 1
-        if self.baseline is not None:
-            base, _ = self.baseline.predict(obs, episode_start=start)
+        if base is not None:
             action = combine(base, self._held, float(self.residual.get("scale", 0.2)))  # type: ignore[union-attr]
         else:
             action = np.clip(self._held, -1.0, 1.0).astype(np.float32)
         return (action[0] if single else action.copy()), state
+
+
+def zero_init_policy(model: Any) -> None:
+    """Zero the last layer of an SB3 actor's action mean, so its deterministic action is 0.
+
+    PPO: ``policy.action_net``; SAC: ``actor.mu``; TD3: the last ``Linear`` of ``actor.mu`` (and
+    of the target actor). A residual agent so initialised starts exactly at its baseline.
+    """
+    import torch
+
+    pol = model.policy
+    layers = []
+    if hasattr(pol, "action_net"):
+        layers.append(pol.action_net)
+    for actor in (getattr(pol, "actor", None), getattr(pol, "actor_target", None)):
+        if actor is None:
+            continue
+        mu = getattr(actor, "mu", None)
+        if isinstance(mu, torch.nn.Linear):
+            layers.append(mu)
+        elif mu is not None:
+            lins = [m for m in mu.modules() if isinstance(m, torch.nn.Linear)]
+            if lins:
+                layers.append(lins[-1])
+    if not layers:
+        raise TypeError(f"zero_init: no action layer found on {type(pol).__name__}")
+    with torch.no_grad():
+        for layer in layers:
+            layer.weight.zero_()
+            if layer.bias is not None:
+                layer.bias.zero_()

@@ -65,7 +65,9 @@ DEFAULTS: dict[str, Any] = {
     "env_kwargs": {},                # TaskConfig kwargs of the training env (e.g. episode_duration)
     "decimation": 1,                 # agent acts every k physics steps (action held, rewards summed)
     "normalize": {"obs": False, "reward": False, "clip_obs": 10.0, "clip_reward": 10.0},
-    "residual": {"enabled": False, "baseline": "smc_qft", "scale": 0.2, "baseline_kwargs": {}},
+    "residual": {"enabled": False, "baseline": "smc_qft", "scale": 0.2, "baseline_kwargs": {},
+                 "obs_baseline_action": False},  # append the baseline's action to the agent's obs
+    "zero_init": False,              # zero the actor's last (action-mean) layer: a residual agent starts at its baseline
     "policy": "MlpPolicy",
     "policy_kwargs": {},             # activation_fn given by name: relu, tanh, elu, leaky_relu
     "algo_kwargs": {},               # keyword arguments of the SB3 algorithm
@@ -210,7 +212,8 @@ def build_vec_env(task: str, cfg: Mapping[str, Any], num_envs: int, seed: int, e
     res = cfg["residual"]
     if res.get("enabled"):
         venv = ResidualVecEnv(venv, residual_scale=float(res.get("scale", 0.2)), baseline=res.get("baseline", "smc_qft"),
-                              baseline_kwargs=res.get("baseline_kwargs") or {})
+                              baseline_kwargs=res.get("baseline_kwargs") or {},
+                              obs_baseline_action=bool(res.get("obs_baseline_action", False)))
     if cfg["decimation"] > 1:
         venv = DecimationVecEnv(venv, cfg["decimation"])
     return VecMonitor(venv)
@@ -362,7 +365,9 @@ def _policy_meta(algo: str, env_id: str, cfg: Mapping[str, Any]) -> dict[str, An
     return {"algo": algo.upper(), "env_id": env_id, "decimation": int(cfg["decimation"]),
             "normalize_obs": bool(cfg["normalize"].get("obs")),
             "residual": ({"baseline": res.get("baseline", "smc_qft"), "scale": float(res.get("scale", 0.2)),
-                          "baseline_kwargs": res.get("baseline_kwargs") or {}} if res.get("enabled") else None)}
+                          "baseline_kwargs": res.get("baseline_kwargs") or {},
+                          "obs_baseline_action": bool(res.get("obs_baseline_action", False))}
+                         if res.get("enabled") else None)}
 
 
 # --------------------------------------------------------------------------- train
@@ -465,6 +470,10 @@ def train(algo: str, env_id: str, config: Mapping[str, Any] | None = None, seed:
             raise ValueError("action_noise is for SAC/TD3 only")
         model = cls(cfg["policy"], venv, seed=int(seed), device="cpu", verbose=0,
                     policy_kwargs=_policy_kwargs(cfg["policy_kwargs"]), **kwargs)
+        if cfg.get("zero_init"):
+            from .residual import zero_init_policy
+
+            zero_init_policy(model)
         reset = True
 
     runs = sorted((out / "logs").glob("run*")) if (out / "logs").exists() else []

@@ -1,0 +1,39 @@
+# Residual PPO on smc_qft for SeatEnv/PaperSeat-v0 (shipped as learned:PaperSeat).
+#   u = clip(u_smc_qft + scale * a, -1, 1), a in [-1, 1]
+# The policy's action-mean layer starts at zero (zero_init), so the untrained agent *is* smc_qft;
+# the baseline's own action is an extra observation entry (obs_baseline_action).
+# PPO base: RL Baselines3 Zoo ppo.yml Pendulum-v1 (n_epochs 10, gae_lambda 0.95, clip 0.2,
+# ent_coef 0); seat: values marked below.
+algo: ppo
+total_timesteps: 100000
+num_envs: 16
+env_kwargs:
+  episode_duration: 5.0        # seat: shorter training episodes (more resets / randomised draws per step)
+  # seat: training-only reward shaping (as ppo_residual_truckseatrandom.yaml): chattering weight 20
+  reward_weights: {chattering: 20.0}
+decimation: 1                  # seat: act every physics step (decimation holds noisy corrections)
+normalize: {obs: true, reward: false, clip_obs: 10.0}
+residual:
+  enabled: true
+  baseline: smc_qft
+  scale: 0.05                # seat: at most 150 N on top of smc_qft's force command
+  obs_baseline_action: true
+zero_init: true
+policy: MlpPolicy
+policy_kwargs:
+  net_arch: [64, 64]
+  log_std_init: -2.5           # seat: small exploration around the baseline
+algo_kwargs:
+  n_steps: 256
+  batch_size: 512
+  n_epochs: 5                  # seat: 10 -> 5 (2-core CPU budget)
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 1.0e-4        # seat: 3e-4 -> 1e-4, a correction of a working controller
+  clip_range: 0.2
+  ent_coef: 0.0
+  use_sde: false               # seat: plain Gaussian noise (gSDE's scale grows with the features)
+# model selection on the benchmark's own reward (default weights), 10 s episodes, seeds 5000-5003
+eval: {freq: 25000, episodes: 4, seed: 5000, baseline_reference: smc_qft,
+       env_kwargs: {episode_duration: 10.0, reward_weights: {chattering: 0.5}}}
+checkpoint: {freq: 50000}
