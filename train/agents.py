@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import json
 import os
-import pickle
 from pathlib import Path
 from typing import Any
 
@@ -74,30 +73,12 @@ def load_path(path: str | os.PathLike, name: str | None = None) -> Any:
     ``best_model.json`` or the run's ``config.yaml`` (none: a plain SB3 policy), and the
     VecNormalize statistics from ``<stem>_vecnormalize.pkl``. **Unpickles both files.**
     """
-    import stable_baselines3 as sb3
-
-    from .residual import LearnedPolicy
+    from .evaluate import load_sb3
 
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"model file {str(p)!r} does not exist")
-    meta = _sidecar(p)
-    algo = str(meta.get("algo", "")).upper()
-    if algo not in ("PPO", "SAC", "TD3"):
-        from .evaluate import _sb3_algo_from_zip
-
-        algo = _sb3_algo_from_zip(p) or "PPO"
-    model = getattr(sb3, algo).load(str(p), device="cpu")
-    norm = None
-    vn = p.with_name(p.stem + "_vecnormalize.pkl")
-    if vn.is_file() and meta.get("normalize_obs", True):
-        with open(vn, "rb") as fh:
-            norm = pickle.load(fh)
-        norm.training = False
-        if not getattr(norm, "norm_obs", True):
-            norm = None
-    return LearnedPolicy(model, obs_normalizer=norm, decimation=int(meta.get("decimation", 1)),
-                         residual=meta.get("residual"), name=name or f"learned:{p.stem}")
+    return load_sb3(p, name=name or f"learned:{p.stem}", meta=_sidecar(p))
 
 
 def load(name: str) -> Any:

@@ -125,7 +125,7 @@ def _sb3_algo_from_zip(path: Path) -> str | None:
 
 
 def load_sb3(path: str | os.PathLike, algo: str | None = None, vecnormalize: str | os.PathLike | None = None,
-             name: str | None = None) -> SB3Policy:
+             name: str | None = None, meta: dict | None = None) -> SB3Policy:
     """Load an SB3 ``.zip`` model (PPO, SAC or TD3) as a benchmark policy.
 
     ``algo`` overrides the algorithm read from the zip; without either, PPO, SAC and TD3 are
@@ -134,7 +134,8 @@ def load_sb3(path: str | os.PathLike, algo: str | None = None, vecnormalize: str
     model is used when it exists. A ``<stem>.json`` next to the model (written by
     ``train.training``: ``algo``, ``decimation``, ``residual``) gives the algorithm and, when the
     agent acts every ``decimation`` steps or as a residual on a baseline, wraps the model in
-    ``train.residual.LearnedPolicy`` so it is evaluated as it was trained.
+    ``train.residual.LearnedPolicy`` so it is evaluated as it was trained; ``meta`` gives that
+    description directly (``train.agents`` passes the one it finds).
     **The model and the pickle are unpickled: load only files you trust.**
     """
     p = Path(path)
@@ -146,7 +147,7 @@ def load_sb3(path: str | os.PathLike, algo: str | None = None, vecnormalize: str
         import stable_baselines3 as sb3
     except ImportError as exc:  # pragma: no cover - optional dependency
         raise ImportError("loading an SB3 model needs stable-baselines3: pip install 'seat_env[learn]'") from exc
-    meta = _sidecar_meta(p)
+    meta = _sidecar_meta(p) if meta is None else meta
     if algo is None and isinstance(meta.get("algo"), str) and meta["algo"].upper() in _SB3_ALGOS:
         algo = meta["algo"]
     if algo is not None:
@@ -172,12 +173,14 @@ def load_sb3(path: str | os.PathLike, algo: str | None = None, vecnormalize: str
             if cand.is_file():
                 vecnormalize = cand
                 break
-    if vecnormalize is not None:
+    if vecnormalize is not None and meta.get("normalize_obs", True):
         import pickle
 
         with open(vecnormalize, "rb") as fh:
             norm = pickle.load(fh)
         norm.training = False
+        if not getattr(norm, "norm_obs", True):
+            norm = None
     label = name or f"sb3:{p}"
     if meta.get("residual") or int(meta.get("decimation", 1) or 1) != 1:
         from .residual import LearnedPolicy  # the training run's residual / decimation settings
