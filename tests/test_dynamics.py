@@ -296,3 +296,13 @@ def test_default_substeps_follow_the_stiffness_analysis():
 
     z = -report.max_abs_eigenvalue * h
     assert abs(rk4_amplification(z) - math.exp(z)) > 0.01
+
+
+def test_small_angle_sincos_matches_libm():
+    from seat_env.dynamics.truck import _sincos
+
+    x = np.concatenate([np.linspace(-0.3, 0.3, 20001), [1e-12, -1e-300, 0.0, 0.2499999, 0.25, 1.0, -3.0]])
+    for v in x:
+        s, c = _sincos(v)
+        assert s == pytest.approx(math.sin(v), rel=4e-16, abs=1e-300)
+        assert c == pytest.approx(math.cos(v), rel=4e-16)

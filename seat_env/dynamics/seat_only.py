@@ -53,7 +53,7 @@ def seat_only_rhs(state, params, x_s, xdot_s, force, nonlinear):
     return out
 
 
-def _make_step():
+def _make_step(variant: str):
     def step(state, params, knots0, knots1, force, dt, n_sub, herm, nonlinear, out):
         n = state.shape[1]
         h = dt / n_sub
@@ -81,11 +81,15 @@ def _make_step():
             state[1, i] = v
             out[0, i] = _accel(params, i, x, v, knots1[0, i], knots1[1, i], force[i], nonlinear)
 
+    # a distinct name per variant: numba's on-disk cache is keyed by the function's name and
+    # signature, so a shared name would hand the parallel dispatcher the serial machine code
+    step.__name__ = step.__qualname__ = f"_seat_only_step_{variant}"
     return step
 
 
-_seat_step_serial = njit(cache=True)(_make_step())
-_seat_step_parallel = njit(cache=True, parallel=True)(_make_step())
+_seat_step_serial = njit(cache=True, error_model="numpy")(_make_step("serial"))
+# error_model="numpy": no ZeroDivisionError branch, which would keep prange serial
+_seat_step_parallel = njit(cache=True, parallel=True, error_model="numpy")(_make_step("parallel"))
 _HERM: dict[tuple[int, float], np.ndarray] = {}
 
 

@@ -87,36 +87,51 @@ N_TRUCK_OUT = len(TRUCK_OUTPUT_NAMES)
  _AP, _PS, _ALPHA, _BETA, _GAMMA, _TAU, _XVMAX, _PREL) = range(len(TRUCK_PARAM_NAMES))
 
 
+
 @njit(inline="always", cache=True)
-def _eval(p, i, xu, thu, xs, ths, xh, vu, wu, vs, ws, vh, pl, xv, zl, zr, zld, zrd, u):
-    """Derivatives of the 12 states and the outputs, for env column ``i`` of params ``p``."""
+def _sincos(x):
+    """``(sin x, cos x)``; Taylor polynomials for the small roll angles (|x| < 0.25 rad).
+
+    The truncation error is below x¹³/13! < 3e-18, under half an ulp of the result, so the
+    polynomial agrees with libm to rounding; it is ~2x cheaper than two libm calls and the
+    roll angles of a running truck stay far below 0.25 rad (larger angles take libm).
+    """
+    if abs(x) < 0.25:
+        x2 = x * x
+        sn = x * (1.0 + x2 * (-1.0 / 6 + x2 * (1.0 / 120 + x2 * (-1.0 / 5040 + x2 * (1.0 / 362880 + x2 * (-1.0 / 39916800))))))
+        cs = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24 + x2 * (-1.0 / 720 + x2 * (1.0 / 40320 + x2 * (-1.0 / 3628800 + x2 * (1.0 / 479001600))))))
+        return sn, cs
+    return math.sin(x), math.cos(x)
+
+
+@njit(inline="always", cache=True)
+def _eval(p, xu, thu, xs, ths, xh, vu, wu, vs, ws, vh, pl, xv, zl, zr, zld, zrd, u):
+    """Derivatives of the 12 states and the outputs; ``p`` is one env's parameter tuple."""
     # relief valve and spool stops (projection kept consistent inside the stages)
-    prel = p[_PREL, i]
+    prel = p[_PREL]
     pl = min(max(pl, -prel), prel)
-    xvm = p[_XVMAX, i]
+    xvm = p[_XVMAX]
     xv = min(max(xv, -xvm), xvm)
     u = min(max(u, -xvm), xvm)
 
-    su = math.sin(thu)
-    cu = math.cos(thu)
-    ss = math.sin(ths)
-    cs = math.cos(ths)
-    S = p[_S, i]
-    T = p[_T, i]
-    TA = T + p[_AD, i]
-    a1 = p[_A1, i]
+    su, cu = _sincos(thu)
+    ss, cs = _sincos(ths)
+    S = p[_S]
+    T = p[_T]
+    TA = T + p[_AD]
+    a1 = p[_A1]
 
     # suspension deflections (chapter: d_s1, d_s2) and rates
     rel = xs - xu
     rel_d = vs - vu
     roll = S * (ss - su)
     roll_d = S * (cs * ws - cu * wu)
-    ks1, ks2, cs1, cs2 = p[_KS1, i], p[_KS2, i], p[_CS1, i], p[_CS2, i]
+    ks1, ks2, cs1, cs2 = p[_KS1], p[_KS2], p[_CS1], p[_CS2]
     fs1 = nonlinear_force(ks1, ks2, cs1, cs2, rel + roll, rel_d + roll_d)
     fs2 = nonlinear_force(ks1, ks2, cs1, cs2, rel - roll, rel_d - roll_d)
 
     # tire deflections with the road under each track (addition)
-    kt1, kt2, ct1, ct2 = p[_KT1, i], p[_KT2, i], p[_CT1, i], p[_CT2, i]
+    kt1, kt2, ct1, ct2 = p[_KT1], p[_KT2], p[_CT1], p[_CT2]
     ft1 = nonlinear_force(kt1, kt2, ct1, ct2, xu + TA * su - zl, vu + TA * cu * wu - zld)
     ft2 = nonlinear_force(kt1, kt2, ct1, ct2, xu + T * su - zl, vu + T * cu * wu - zld)
     ft3 = nonlinear_force(kt1, kt2, ct1, ct2, xu - T * su - zr, vu - T * cu * wu - zrd)
@@ -125,27 +140,41 @@ def _eval(p, i, xu, thu, xs, ths, xh, vu, wu, vs, ws, vh, pl, xv, zl, zr, zld, z
     # seat on the cab floor at lateral offset a1
     zf = xs + a1 * ss
     vf = vs + a1 * cs * ws
-    fh = nonlinear_force(p[_KH1, i], p[_KH2, i], p[_CH1, i], p[_CH2, i], xh - zf, vh - vf)
-    faf = p[_AP, i] * pl
+    fh = nonlinear_force(p[_KH1], p[_KH2], p[_CH1], p[_CH2], xh - zf, vh - vf)
+    faf = p[_AP] * pl
 
-    au = ((fs1 + fs2) - (ft1 + ft2 + ft3 + ft4)) / p[_MU, i]
-    alu = (S * (fs1 - fs2) + T * (ft3 - ft2) + TA * (ft4 - ft1)) * cu / p[_JU, i]
-    as_ = (-(fs1 + fs2) + fh - faf) / p[_MS, i]
-    als = (S * (fs2 - fs1) + a1 * (fh - faf)) * cs / p[_JS, i]
-    ah = (faf - fh) / p[_MH, i]
+    au = ((fs1 + fs2) - (ft1 + ft2 + ft3 + ft4)) / p[_MU]
+    alu = (S * (fs1 - fs2) + T * (ft3 - ft2) + TA * (ft4 - ft1)) * cu / p[_JU]
+    as_ = (-(fs1 + fs2) + fh - faf) / p[_MS]
+    als = (S * (fs2 - fs1) + a1 * (fh - faf)) * cs / p[_JS]
+    ah = (faf - fh) / p[_MH]
 
     # valve flow, eq. (36): sgn(Δp)·√|Δp| with Δp = P_s − sgn(x_v) P_L
-    dp = p[_PS, i] - math.copysign(1.0, xv) * pl
+    dp = p[_PS] - math.copysign(1.0, xv) * pl
     root = math.copysign(math.sqrt(abs(dp)), dp)
-    valve = p[_GAMMA, i] * xv * root
-    dpl = -p[_BETA, i] * pl - p[_ALPHA, i] * p[_AP, i] * (vh - vf) + valve
-    dxv = (u - xv) / p[_TAU, i]
+    valve = p[_GAMMA] * xv * root
+    dpl = -p[_BETA] * pl - p[_ALPHA] * p[_AP] * (vh - vf) + valve
+    dxv = (u - xv) / p[_TAU]
 
     floor_a = as_ + a1 * (cs * als - ss * ws * ws)
-    load_flow = valve / p[_ALPHA, i]
+    load_flow = valve / p[_ALPHA]
     return (vu, wu, vs, ws, vh, au, alu, as_, als, ah, dpl, dxv,
             ah, zf, vf, floor_a, faf, load_flow, as_)
 
+
+
+@njit(inline="always", cache=True)
+def _params_of(params, i):
+    """Env ``i``'s column of the packed parameters as a tuple (``TRUCK_PARAM_NAMES`` order).
+
+    A tuple of floats, not an array view, so the parallel loop does no reference counting on
+    the shared parameter array.
+    """
+    return (params[0, i], params[1, i], params[2, i], params[3, i], params[4, i], params[5, i], params[6, i],
+            params[7, i], params[8, i], params[9, i], params[10, i], params[11, i], params[12, i], params[13, i],
+            params[14, i], params[15, i], params[16, i], params[17, i], params[18, i], params[19, i],
+            params[20, i], params[21, i], params[22, i], params[23, i], params[24, i], params[25, i],
+            params[26, i], params[27, i], params[28, i])
 
 @njit(cache=True)
 def _eval_rows(state, params, road_z, road_zdot, spool_cmd, first, count):
@@ -153,7 +182,7 @@ def _eval_rows(state, params, road_z, road_zdot, spool_cmd, first, count):
     n = state.shape[1]
     out = np.empty((count, n))
     for i in range(n):
-        r = _eval(params, i, state[0, i], state[1, i], state[2, i], state[3, i], state[4, i],
+        r = _eval(_params_of(params, i), state[0, i], state[1, i], state[2, i], state[3, i], state[4, i],
                   state[5, i], state[6, i], state[7, i], state[8, i], state[9, i],
                   state[10, i], state[11, i], road_z[0, i], road_z[1, i],
                   road_zdot[0, i], road_zdot[1, i], spool_cmd[i])
@@ -181,7 +210,7 @@ def truck_outputs(state, params, road_z, road_zdot):
     return _eval_rows(state, params, road_z, road_zdot, np.zeros(state.shape[1]), N_TRUCK_STATE, N_TRUCK_OUT)
 
 
-def _make_step():
+def _make_step(variant: str):
     # Env loop outermost with the 12 states in registers: measured 1.4-1.6x faster than blocks
     # of 64 envs with the env loop innermost, because sin/cos and the stop clipping keep LLVM
     # from vectorising across envs anyway (benchmarks/bench_physics.py).
@@ -194,27 +223,27 @@ def _make_step():
             u = spool_cmd[i]
             a0=road0[0,i]; a1=road0[1,i]; a2=road0[2,i]; a3=road0[3,i]
             b0=road1[0,i]; b1=road1[1,i]; b2=road1[2,i]; b3=road1[3,i]
-            prel = params[_PREL, i]; xvm = params[_XVMAX, i]
+            pp = _params_of(params, i)
+            prel = pp[_PREL]; xvm = pp[_XVMAX]
             for sub in range(n_sub):
-                w = herm[sub]
                 # stage road inputs at nodes 0, 1/2, 1
-                zl0 = w[0,0,0]*a0 + w[0,0,1]*a2 + w[0,0,2]*b0 + w[0,0,3]*b2
-                zr0 = w[0,0,0]*a1 + w[0,0,1]*a3 + w[0,0,2]*b1 + w[0,0,3]*b3
-                zld0 = w[0,1,0]*a0 + w[0,1,1]*a2 + w[0,1,2]*b0 + w[0,1,3]*b2
-                zrd0 = w[0,1,0]*a1 + w[0,1,1]*a3 + w[0,1,2]*b1 + w[0,1,3]*b3
-                zl1 = w[1,0,0]*a0 + w[1,0,1]*a2 + w[1,0,2]*b0 + w[1,0,3]*b2
-                zr1 = w[1,0,0]*a1 + w[1,0,1]*a3 + w[1,0,2]*b1 + w[1,0,3]*b3
-                zld1 = w[1,1,0]*a0 + w[1,1,1]*a2 + w[1,1,2]*b0 + w[1,1,3]*b2
-                zrd1 = w[1,1,0]*a1 + w[1,1,1]*a3 + w[1,1,2]*b1 + w[1,1,3]*b3
-                zl2 = w[2,0,0]*a0 + w[2,0,1]*a2 + w[2,0,2]*b0 + w[2,0,3]*b2
-                zr2 = w[2,0,0]*a1 + w[2,0,1]*a3 + w[2,0,2]*b1 + w[2,0,3]*b3
-                zld2 = w[2,1,0]*a0 + w[2,1,1]*a2 + w[2,1,2]*b0 + w[2,1,3]*b2
-                zrd2 = w[2,1,0]*a1 + w[2,1,1]*a3 + w[2,1,2]*b1 + w[2,1,3]*b3
-                k = _eval(params, i, y0,y1,y2,y3,y4,y5,y6,y7,y8,y9,y10,y11, zl0,zr0,zld0,zrd0,u)
+                zl0 = herm[sub,0,0,0]*a0 + herm[sub,0,0,1]*a2 + herm[sub,0,0,2]*b0 + herm[sub,0,0,3]*b2
+                zr0 = herm[sub,0,0,0]*a1 + herm[sub,0,0,1]*a3 + herm[sub,0,0,2]*b1 + herm[sub,0,0,3]*b3
+                zld0 = herm[sub,0,1,0]*a0 + herm[sub,0,1,1]*a2 + herm[sub,0,1,2]*b0 + herm[sub,0,1,3]*b2
+                zrd0 = herm[sub,0,1,0]*a1 + herm[sub,0,1,1]*a3 + herm[sub,0,1,2]*b1 + herm[sub,0,1,3]*b3
+                zl1 = herm[sub,1,0,0]*a0 + herm[sub,1,0,1]*a2 + herm[sub,1,0,2]*b0 + herm[sub,1,0,3]*b2
+                zr1 = herm[sub,1,0,0]*a1 + herm[sub,1,0,1]*a3 + herm[sub,1,0,2]*b1 + herm[sub,1,0,3]*b3
+                zld1 = herm[sub,1,1,0]*a0 + herm[sub,1,1,1]*a2 + herm[sub,1,1,2]*b0 + herm[sub,1,1,3]*b2
+                zrd1 = herm[sub,1,1,0]*a1 + herm[sub,1,1,1]*a3 + herm[sub,1,1,2]*b1 + herm[sub,1,1,3]*b3
+                zl2 = herm[sub,2,0,0]*a0 + herm[sub,2,0,1]*a2 + herm[sub,2,0,2]*b0 + herm[sub,2,0,3]*b2
+                zr2 = herm[sub,2,0,0]*a1 + herm[sub,2,0,1]*a3 + herm[sub,2,0,2]*b1 + herm[sub,2,0,3]*b3
+                zld2 = herm[sub,2,1,0]*a0 + herm[sub,2,1,1]*a2 + herm[sub,2,1,2]*b0 + herm[sub,2,1,3]*b2
+                zrd2 = herm[sub,2,1,0]*a1 + herm[sub,2,1,1]*a3 + herm[sub,2,1,2]*b1 + herm[sub,2,1,3]*b3
+                k = _eval(pp, y0,y1,y2,y3,y4,y5,y6,y7,y8,y9,y10,y11, zl0,zr0,zld0,zrd0,u)
                 hh = 0.5*h
-                l = _eval(params, i, y0+hh*k[0],y1+hh*k[1],y2+hh*k[2],y3+hh*k[3],y4+hh*k[4],y5+hh*k[5],y6+hh*k[6],y7+hh*k[7],y8+hh*k[8],y9+hh*k[9],y10+hh*k[10],y11+hh*k[11], zl1,zr1,zld1,zrd1,u)
-                m = _eval(params, i, y0+hh*l[0],y1+hh*l[1],y2+hh*l[2],y3+hh*l[3],y4+hh*l[4],y5+hh*l[5],y6+hh*l[6],y7+hh*l[7],y8+hh*l[8],y9+hh*l[9],y10+hh*l[10],y11+hh*l[11], zl1,zr1,zld1,zrd1,u)
-                q = _eval(params, i, y0+h*m[0],y1+h*m[1],y2+h*m[2],y3+h*m[3],y4+h*m[4],y5+h*m[5],y6+h*m[6],y7+h*m[7],y8+h*m[8],y9+h*m[9],y10+h*m[10],y11+h*m[11], zl2,zr2,zld2,zrd2,u)
+                l = _eval(pp, y0+hh*k[0],y1+hh*k[1],y2+hh*k[2],y3+hh*k[3],y4+hh*k[4],y5+hh*k[5],y6+hh*k[6],y7+hh*k[7],y8+hh*k[8],y9+hh*k[9],y10+hh*k[10],y11+hh*k[11], zl1,zr1,zld1,zrd1,u)
+                m = _eval(pp, y0+hh*l[0],y1+hh*l[1],y2+hh*l[2],y3+hh*l[3],y4+hh*l[4],y5+hh*l[5],y6+hh*l[6],y7+hh*l[7],y8+hh*l[8],y9+hh*l[9],y10+hh*l[10],y11+hh*l[11], zl1,zr1,zld1,zrd1,u)
+                q = _eval(pp, y0+h*m[0],y1+h*m[1],y2+h*m[2],y3+h*m[3],y4+h*m[4],y5+h*m[5],y6+h*m[6],y7+h*m[7],y8+h*m[8],y9+h*m[9],y10+h*m[10],y11+h*m[11], zl2,zr2,zld2,zrd2,u)
                 c = h/6.0
                 y0 += c*(k[0]+2*l[0]+2*m[0]+q[0]); y1 += c*(k[1]+2*l[1]+2*m[1]+q[1]); y2 += c*(k[2]+2*l[2]+2*m[2]+q[2])
                 y3 += c*(k[3]+2*l[3]+2*m[3]+q[3]); y4 += c*(k[4]+2*l[4]+2*m[4]+q[4]); y5 += c*(k[5]+2*l[5]+2*m[5]+q[5])
@@ -222,15 +251,20 @@ def _make_step():
                 y9 += c*(k[9]+2*l[9]+2*m[9]+q[9])
                 y10 = min(max(y10 + c*(k[10]+2*l[10]+2*m[10]+q[10]), -prel), prel)
                 y11 = min(max(y11 + c*(k[11]+2*l[11]+2*m[11]+q[11]), -xvm), xvm)
-            r = _eval(params, i, y0,y1,y2,y3,y4,y5,y6,y7,y8,y9,y10,y11, b0,b1,b2,b3,u)
+            r = _eval(pp, y0,y1,y2,y3,y4,y5,y6,y7,y8,y9,y10,y11, b0,b1,b2,b3,u)
             state[0,i]=y0; state[1,i]=y1; state[2,i]=y2; state[3,i]=y3; state[4,i]=y4; state[5,i]=y5
             state[6,i]=y6; state[7,i]=y7; state[8,i]=y8; state[9,i]=y9; state[10,i]=y10; state[11,i]=y11
             for kk in range(N_TRUCK_OUT):
                 out[kk, i] = r[12+kk]
+    # a distinct name per variant: numba's on-disk cache is keyed by the function's name and
+    # signature, so a shared name would hand the parallel dispatcher the serial machine code
+    step.__name__ = step.__qualname__ = f"_truck_step_{variant}"
     return step
 
-_truck_step_serial = njit(cache=True)(_make_step())
-_truck_step_parallel = njit(cache=True, parallel=True)(_make_step())
+# error_model="numpy": float division by zero gives inf instead of raising; the raise branch
+# would otherwise keep the prange loop from running in parallel (and from vectorising).
+_truck_step_serial = njit(cache=True, error_model="numpy")(_make_step("serial"))
+_truck_step_parallel = njit(cache=True, parallel=True, error_model="numpy")(_make_step("parallel"))
 _PARALLEL_MIN_N = 256
 _HERM_CACHE: dict[tuple[int, float], np.ndarray] = {}
 
