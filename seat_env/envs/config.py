@@ -29,6 +29,18 @@ def _check_nonnegative_fields(obj: Any, option: str) -> None:
             raise ValueError(f"{option}.{f.name} must be a finite number >= 0, got {v!r}")
 
 
+def _as_options(value: Any, cls: type, option: str) -> Any:
+    """``value`` as a ``cls`` (given as one or as a dict of its fields); errors name ``option``."""
+    if isinstance(value, dict):
+        try:
+            value = cls(**value)
+        except TypeError as exc:
+            raise TypeError(f"{option}: {exc}") from None
+    if not isinstance(value, cls):
+        raise ValueError(f"{option}: must be a {cls.__name__} or dict, got {value!r}")
+    return value
+
+
 @dataclass(frozen=True)
 class RewardWeights:
     """Weights of the per-step cost ``c``; the reward is ``exp(−min(c, 80))`` (in (0, 1]).
@@ -164,28 +176,14 @@ class TaskConfig:
         if len(ic) != 2 or not all(math.isfinite(v) for v in ic):
             raise bad("initial_state", f"must be two finite numbers, got {self.initial_state!r}")
         object.__setattr__(self, "initial_state", ic)
-        weights = self.reward_weights
-        if isinstance(weights, dict):
-            try:
-                weights = RewardWeights(**weights)
-            except TypeError as exc:
-                raise TypeError(f"reward_weights: {exc}") from None
-        if not isinstance(weights, RewardWeights):
-            raise bad("reward_weights", f"must be a RewardWeights or dict, got {weights!r}")
-        object.__setattr__(self, "reward_weights", weights)
+        object.__setattr__(self, "reward_weights", _as_options(self.reward_weights, RewardWeights, "reward_weights"))
         noise = self.sensor_noise
         if noise is True:
             noise = SensorNoise()
         elif noise is False or noise is None:
             noise = None
-        elif isinstance(noise, dict):
-            try:
-                noise = SensorNoise(**noise)
-            except TypeError as exc:
-                raise TypeError(f"sensor_noise: {exc}") from None
-        elif not isinstance(noise, SensorNoise):
-            raise bad("sensor_noise", f"must be a bool, dict or SensorNoise, got {noise!r}")
-        object.__setattr__(self, "sensor_noise", noise)
+        object.__setattr__(self, "sensor_noise",
+                           None if noise is None else _as_options(noise, SensorNoise, "sensor_noise"))
         for name in ("excitation_kwargs", "reference_kwargs"):
             if not isinstance(getattr(self, name), dict):
                 raise bad(name, "must be a dict")
