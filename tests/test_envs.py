@@ -610,6 +610,8 @@ def test_staggered_autoreset_keeps_other_envs_noise_streams():
     obs, _ = venv.reset(seed=seed)
     singles = [gym.make("SeatEnv/TruckSeatRandom-v0", episode_duration=0.5) for _ in range(n)]
     s_obs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
+    for i in range(n):
+        np.testing.assert_array_equal(obs[i], s_obs[i])
     actions = np.zeros((n, 1), dtype=np.float32)
     actions[0] = 1.0  # drives env 0 into its end stop long before the others end
     ended_early = False

@@ -22,7 +22,6 @@ positive ``z_i, p_j`` (rad/s): strictly proper with relative degree 1, like the 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping
 
 import control
 import numpy as np

@@ -12,7 +12,7 @@ import numpy as np
 
 from .analysis import WorstCase
 from .bounds import Bound
-from .plant import UncertainPlant, freqresp
+from .plant import freqresp
 from .templates import Template, nichols_coords
 
 __all__ = ["plot_nichols", "plot_eta"]

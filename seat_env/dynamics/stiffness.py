@@ -18,7 +18,6 @@ randomisation box, and returns the smallest RK4 substep count for which every ei
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass
 
 import numpy as np

@@ -44,7 +44,6 @@ The resulting second-order sections use scipy's ``sos`` layout
 from __future__ import annotations
 
 import math
-from typing import Optional
 
 import numpy as np
 from scipy import signal
