@@ -293,3 +293,96 @@ def test_shipped_agents_load_by_name():
         assert (agents.AGENT_DIR / f"{name}.zip").stat().st_size < 2_000_000
         recs = evaluate(meta["env_id"], pol, 1, 10_000, env_kwargs={"episode_duration": 0.05}, progress=False)
         assert recs[0]["steps"] == 50
+
+
+def test_stack_frames_matches_vec_frame_stack():
+    """``stack_frames`` (LearnedPolicy's history) is SB3's VecFrameStack for 1-D observations."""
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    from train.residual import stack_frames
+
+    k = 3
+    env = VecFrameStack(make_sb3_vec_env("TruckSeatRandom", num_envs=2, seed=17, episode_duration=0.01), k)
+    raw = make_sb3_vec_env("TruckSeatRandom", num_envs=2, seed=17, episode_duration=0.01)
+    got = env.reset()
+    o = raw.reset()
+    stack = np.zeros((2, o.shape[1] * k), np.float32)
+    stack_frames(stack, o, np.ones(2, bool))
+    a = np.zeros((2, 1), np.float32)
+    for _ in range(25):  # two episode ends (10 steps each)
+        np.testing.assert_array_equal(got, stack)
+        got, _, _, _ = env.step(a)
+        o, _, d, _ = raw.step(a)
+        stack_frames(stack, o, d)
+
+
+def test_frame_stack_config_and_hp_penalty(tmp_path):
+    with pytest.raises(ValueError, match="frame_stack"):
+        _train(tmp_path / "x", frame_stack=0)
+    cfg = training.merge_config(training.DEFAULTS, training.merge_config(
+        TINY, {"frame_stack": 4, "residual": {"enabled": True, "obs_baseline_action": True, "hp_penalty": 10.0}}))
+    v = training.build_vec_env("TruckSeatRandom", cfg, 2, 0, {"episode_duration": 0.05})
+    assert v.observation_space.shape == (4 * 13,)
+    ref_cfg = training.merge_config(cfg, {"frame_stack": 1, "residual": {"hp_penalty": 0.0}})
+    ref = training.build_vec_env("TruckSeatRandom", ref_cfg, 2, 0, {"episode_duration": 0.05})
+    o, o_ref = v.reset(), ref.reset()
+    np.testing.assert_array_equal(o[:, -13:], o_ref)
+    assert not o[:, :-13].any()  # no history at the episode start
+    lower = 0
+    for _ in range(60):
+        a = np.full((2, 1), 0.0, np.float32)
+        o, r, _, _ = v.step(a)
+        o_ref, r_ref, _, _ = ref.step(a)
+        np.testing.assert_array_equal(o[:, -13:], o_ref)
+        assert np.all(r <= r_ref + 1e-6)
+        lower += int(np.any(r < r_ref - 1e-9))
+    assert lower > 0
+
+
+@pytest.mark.parametrize("k", [4])
+def test_frame_stacked_zero_init_residual_is_smc_qft_and_policy_matches_wrappers(tmp_path, k):
+    """An untrained zero-init frame-stacked residual agent is smc_qft; a trained one's LearnedPolicy
+    (with its own per-env history) gives the training wrappers' actions."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from train.evaluate import evaluate
+
+    res_cfg = {"enabled": True, "scale": 0.2, "obs_baseline_action": True, "hp_penalty": 10.0}
+    best = _train(tmp_path / "zi", env_id="SeatEnv/TruckSeatRandom-v0", steps=128, zero_init=True, frame_stack=k,
+                  residual=res_cfg, policy_kwargs={"net_arch": [16, 16], "log_std_init": -2.5},
+                  algo_kwargs={"n_steps": 64, "batch_size": 64, "n_epochs": 1, "learning_rate": 0.0})
+    pol = agents.load_path(best)
+    assert isinstance(pol, LearnedPolicy) and pol.frame_stack == k
+    kw = {"episode_duration": 1.2, "t_reach": 0.2}
+    got = evaluate("SeatEnv/TruckSeatRandom-v0", pol, 2, 10_000, env_kwargs=kw, progress=False)
+    ref = evaluate("SeatEnv/TruckSeatRandom-v0", "smc_qft", 2, 10_000, env_kwargs=kw, progress=False)
+    for g, r in zip(got, ref):
+        for m in ("tracking_rms", "chattering_energy", "peak_force", "awk_rms"):
+            assert g["metrics"][m] == pytest.approx(r["metrics"][m], rel=1e-9, abs=1e-12), m
+
+    # a trained (non-zero) agent: LearnedPolicy == training wrapper chain, across episode ends
+    best = _train(tmp_path / "tr", env_id="SeatEnv/TruckSeatRandom-v0", steps=256, frame_stack=k,
+                  residual={"enabled": True, "scale": 0.1, "obs_baseline_action": True})
+    pol = agents.load_path(best)
+    assert pol.frame_stack == k
+    cfg = training.merge_config(training.DEFAULTS, training.merge_config(
+        TINY, {"frame_stack": k, "residual": {"enabled": True, "scale": 0.1, "obs_baseline_action": True}}))
+    chain = training.build_vec_env("TruckSeatRandom", cfg, 2, 10_000, {"episode_duration": 0.05})
+    chain = VecNormalize.load(str(best.with_name("best_model_vecnormalize.pkl")), chain)
+    chain.training = False
+    res = chain.venv.venv.venv  # VecNormalize -> VecMonitor -> VecFrameStack -> ResidualVecEnv
+    assert isinstance(res, ResidualVecEnv)
+    obs_n = chain.reset()
+    pol.reset(res.venv.venv.sim.nominal_params(), 2)
+    start = np.ones(2, dtype=bool)
+    d = res.observation_space.shape[0]
+    moved = 0
+    for _ in range(130):  # crosses two episode ends (50 steps each)
+        raw_obs = chain.get_original_obs()[:, -d:-1]  # newest frame, without the base action
+        a_pol, _ = pol.predict(raw_obs, episode_start=start)
+        a_agent, _ = pol.model.predict(obs_n, deterministic=True)
+        obs_n, _, done, _ = chain.step(a_agent)
+        np.testing.assert_allclose(res.last_action, a_pol, rtol=0, atol=1e-6)
+        moved += int(np.any(np.abs(res.last_action - res.last_baseline_action) > 1e-7))
+        start = done
+    assert moved > 0

@@ -69,7 +69,7 @@ def metadata(name: str) -> dict[str, Any]:
 def load_path(path: str | os.PathLike, name: str | None = None) -> Any:
     """A policy (``reset``/``predict``) from a trained model zip and the files beside it.
 
-    Reads the decimation / residual / normalisation settings from ``<stem>.json``,
+    Reads the decimation / frame stack / residual / normalisation settings from ``<stem>.json``,
     ``best_model.json`` or the run's ``config.yaml`` (none: a plain SB3 policy), and the
     VecNormalize statistics from ``<stem>_vecnormalize.pkl``. **Unpickles both files.**
     """

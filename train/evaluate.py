@@ -132,7 +132,7 @@ def load_sb3(path: str | os.PathLike, algo: str | None = None, vecnormalize: str
     tried in turn. ``vecnormalize``: a ``VecNormalize`` pickle whose observation statistics to
     apply; by default ``<stem>_vecnormalize.pkl`` or ``<stem>.vecnormalize.pkl`` next to the
     model is used when it exists. A ``<stem>.json`` next to the model (written by
-    ``train.training``: ``algo``, ``decimation``, ``residual``) gives the algorithm and, when the
+    ``train.training``: ``algo``, ``decimation``, ``frame_stack``, ``residual``) gives the algorithm and, when the
     agent acts every ``decimation`` steps or as a residual on a baseline, wraps the model in
     ``train.residual.LearnedPolicy`` so it is evaluated as it was trained; ``meta`` gives that
     description directly (``train.agents`` passes the one it finds).
@@ -182,11 +182,13 @@ def load_sb3(path: str | os.PathLike, algo: str | None = None, vecnormalize: str
         if not getattr(norm, "norm_obs", True):
             norm = None
     label = name or f"sb3:{p}"
-    if meta.get("residual") or int(meta.get("decimation", 1) or 1) != 1:
-        from .residual import LearnedPolicy  # the training run's residual / decimation settings
+    decimation = int(meta.get("decimation", 1) or 1)
+    frame_stack = int(meta.get("frame_stack", 1) or 1)
+    if meta.get("residual") or decimation != 1 or frame_stack != 1:
+        from .residual import LearnedPolicy  # the training run's residual / decimation / history settings
 
-        return LearnedPolicy(model, obs_normalizer=norm, decimation=int(meta.get("decimation", 1) or 1),
-                             residual=meta.get("residual"), name=label)
+        return LearnedPolicy(model, obs_normalizer=norm, decimation=decimation, residual=meta.get("residual"),
+                             name=label, frame_stack=frame_stack)
     return SB3Policy(model, name=label, obs_normalizer=norm)
 
 

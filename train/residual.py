@@ -22,7 +22,10 @@
 
 Wrapper order used by :mod:`train.training` (inner → outer)::
 
-    SeatSB3VecEnv → ResidualVecEnv → DecimationVecEnv → VecMonitor → VecNormalize
+    SeatSB3VecEnv → ResidualVecEnv → DecimationVecEnv → VecFrameStack → VecMonitor → VecNormalize
+
+(``VecFrameStack`` only with ``frame_stack: k > 1``; :class:`LearnedPolicy` keeps the same
+per-env history of the agent's observations.)
 
 so the baseline always reads raw observations at the physics rate and the logged episode
 returns are the env's own (un-normalised) rewards summed over physics steps.
@@ -38,7 +41,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 import baselines
 
 __all__ = ["ResidualVecEnv", "DecimationVecEnv", "LearnedPolicy", "combine", "augment_obs", "nominal_params_of",
-           "zero_init_policy"]
+           "zero_init_policy", "stack_frames", "highpass_coef"]
 
 
 def combine(base_action: np.ndarray, agent_action: np.ndarray, scale: float) -> np.ndarray:
@@ -52,6 +55,25 @@ def augment_obs(obs: np.ndarray, base_action: np.ndarray) -> np.ndarray:
     """``obs`` (N, d) with the baseline action appended as a last column (N, d + 1), float32."""
     obs = np.asarray(obs, dtype=np.float32)
     return np.concatenate([obs, np.asarray(base_action, dtype=np.float32).reshape(obs.shape[0], 1)], axis=1)
+
+
+def stack_frames(stack: np.ndarray, obs: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """One step of SB3's ``VecFrameStack`` (1-D observations) on ``stack`` (N, k·d), in place.
+
+    Rows with ``start`` are zeroed (a new episode: no history), then every row is shifted by one
+    frame (oldest dropped) and ``obs`` (N, d) becomes the newest (last) frame. Returns ``stack``.
+    """
+    d = obs.shape[1]
+    stack[np.asarray(start, dtype=bool)] = 0.0
+    stack[:, :-d] = stack[:, d:].copy()
+    stack[:, -d:] = obs
+    return stack
+
+
+def highpass_coef(cutoff_hz: float, dt: float) -> float:
+    """``α = RC / (RC + dt)`` of the first-order high-pass ``y[n] = α (y[n-1] + u[n] - u[n-1])``."""
+    rc = 1.0 / (2.0 * np.pi * float(cutoff_hz))
+    return rc / (rc + float(dt))
 
 
 def nominal_params_of(venv: VecEnv) -> dict[str, Any]:
@@ -68,8 +90,16 @@ class ResidualVecEnv(VecEnvWrapper):
     """Agent action = bounded residual added to a reference controller's action (see module doc)."""
 
     def __init__(self, venv: VecEnv, residual_scale: float = 0.2, baseline: str = "smc_qft",
-                 baseline_kwargs: Mapping[str, Any] | None = None, obs_baseline_action: bool = False):
+                 baseline_kwargs: Mapping[str, Any] | None = None, obs_baseline_action: bool = False,
+                 hp_penalty: float = 0.0, hp_cutoff_hz: float = 20.0, dt: float = 1e-3):
         self.obs_baseline_action = bool(obs_baseline_action)
+        if not (np.isfinite(hp_penalty) and hp_penalty >= 0):
+            raise ValueError(f"hp_penalty must be a finite number >= 0, got {hp_penalty!r}")
+        self.hp_penalty = float(hp_penalty)
+        self._hp_alpha = highpass_coef(hp_cutoff_hz, dt)
+        self._hp_y: np.ndarray | None = None
+        self._hp_prev: np.ndarray | None = None
+        self._hp_fresh: np.ndarray | None = None
         space = venv.observation_space
         if self.obs_baseline_action:
             from gymnasium import spaces
@@ -95,6 +125,9 @@ class ResidualVecEnv(VecEnvWrapper):
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
         self.baseline.reset(nominal_params_of(self.venv), self.num_envs)
+        self._hp_y = np.zeros(self.num_envs)
+        self._hp_prev = np.zeros(self.num_envs)
+        self._hp_fresh = np.ones(self.num_envs, dtype=bool)
         return self._observe(obs, np.ones(self.num_envs, dtype=bool))
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -107,6 +140,16 @@ class ResidualVecEnv(VecEnvWrapper):
     def step_wait(self):
         obs, rew, done, infos = self.venv.step_wait()
         done_mask = np.asarray(done, dtype=bool)
+        if self.hp_penalty > 0 and self.last_action is not None:
+            # training-only shaping: -w·y² with y the first-order high-pass (hp_cutoff_hz) of the
+            # applied action, restarted at rest at every episode start
+            u = self.last_action[:, 0].astype(np.float64)
+            assert self._hp_y is not None and self._hp_prev is not None and self._hp_fresh is not None
+            du = np.where(self._hp_fresh, 0.0, u - self._hp_prev)
+            self._hp_y = np.where(self._hp_fresh, 0.0, self._hp_alpha * (self._hp_y + du))
+            self._hp_prev = u
+            rew = (np.asarray(rew, dtype=np.float32) - np.float32(self.hp_penalty) * (self._hp_y ** 2).astype(np.float32))
+            self._hp_fresh = done_mask.copy()
         if self.obs_baseline_action:
             # terminal observations get a baseline action too (for bootstrapping), without
             # touching the baseline's state: its value is the last one of the ended episode
@@ -163,11 +206,18 @@ class LearnedPolicy:
     residual : ``None`` or ``{"baseline": "smc_qft", "scale": 0.2, "baseline_kwargs": {},
         "obs_baseline_action": False}`` (the last: the baseline action is appended to the
         agent's observation, as :class:`ResidualVecEnv` does in training).
+    frame_stack : the agent sees its last ``frame_stack`` (normalised-before: raw) observations,
+        oldest first, zero-padded at episode start — what ``VecFrameStack`` gives in training;
+        a per-env history, updated whenever the agent acts.
     """
 
     def __init__(self, model: Any, obs_normalizer: Any = None, decimation: int = 1,
-                 residual: Mapping[str, Any] | None = None, name: str = "learned"):
+                 residual: Mapping[str, Any] | None = None, name: str = "learned", frame_stack: int = 1):
         self.model = model
+        self.frame_stack = int(frame_stack)
+        if self.frame_stack < 1:
+            raise ValueError(f"frame_stack must be a positive int, got {frame_stack!r}")
+        self._stack: np.ndarray | None = None
         self.obs_normalizer = obs_normalizer
         self.decimation = int(decimation)
         self.residual = dict(residual) if residual else None
@@ -183,6 +233,7 @@ class LearnedPolicy:
             self.baseline.reset(nominal_params, n_envs)
         self._held = None
         self._count = None
+        self._stack = None
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
@@ -206,6 +257,15 @@ class LearnedPolicy:
             base, _ = self.baseline.predict(obs, episode_start=start)
         if act_now.any():
             aobs = augment_obs(obs, base) if (base is not None and self.residual.get("obs_baseline_action")) else obs  # type: ignore[union-attr]
+            if self.frame_stack > 1:
+                d = aobs.shape[1]
+                if self._stack is None or self._stack.shape != (n, d * self.frame_stack):
+                    self._stack = np.zeros((n, d * self.frame_stack), dtype=np.float32)
+                    start = np.ones(n, dtype=bool)
+                rows = np.flatnonzero(act_now)
+                sub = self._stack[rows]
+                self._stack[rows] = stack_frames(sub, aobs[rows], start[rows])
+                aobs = self._stack.copy()
             nobs = self.obs_normalizer.normalize_obs(aobs) if self.obs_normalizer is not None else aobs
             a, _ = self.model.predict(nobs, deterministic=deterministic)
             a = np.asarray(a, dtype=np.float32).reshape(n, 1)

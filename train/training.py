@@ -64,9 +64,11 @@ DEFAULTS: dict[str, Any] = {
     "num_envs": 8,                   # envs of the batched training env
     "env_kwargs": {},                # TaskConfig kwargs of the training env (e.g. episode_duration)
     "decimation": 1,                 # agent acts every k physics steps (action held, rewards summed)
+    "frame_stack": 1,                # agent sees its last k observations (VecFrameStack; LearnedPolicy rebuilds it)
     "normalize": {"obs": False, "reward": False, "clip_obs": 10.0, "clip_reward": 10.0},
     "residual": {"enabled": False, "baseline": "smc_qft", "scale": 0.2, "baseline_kwargs": {},
-                 "obs_baseline_action": False},  # append the baseline's action to the agent's obs
+                 "obs_baseline_action": False,   # append the baseline's action to the agent's obs
+                 "hp_penalty": 0.0, "hp_cutoff_hz": 20.0},  # training shaping: -w·HP(applied action)²
     "zero_init": False,              # zero the actor's last (action-mean) layer: a residual agent starts at its baseline
     "policy": "MlpPolicy",
     "policy_kwargs": {},             # activation_fn given by name: relu, tanh, elu, leaky_relu
@@ -174,6 +176,8 @@ def _check_config(cfg: Mapping[str, Any], seed: int) -> None:
                          f"{EVAL_SEED_MAX}) (held out from training, disjoint from seat-env evaluate's >= 10000)")
     if not isinstance(cfg["decimation"], int) or cfg["decimation"] < 1:
         raise ValueError(f"decimation must be a positive int, got {cfg['decimation']!r}")
+    if not isinstance(cfg["frame_stack"], int) or cfg["frame_stack"] < 1:
+        raise ValueError(f"frame_stack must be a positive int, got {cfg['frame_stack']!r}")
 
 
 # --------------------------------------------------------------------------- envs
@@ -199,23 +203,29 @@ def _reseed_wrapper():
 
 def build_vec_env(task: str, cfg: Mapping[str, Any], num_envs: int, seed: int, env_kwargs: Mapping[str, Any],
                   reseed_every_reset: bool = False):
-    """Adapter → (residual) → (decimation) → VecMonitor; no VecNormalize (added by the caller)."""
-    from stable_baselines3.common.vec_env import VecMonitor
+    """Adapter → (residual) → (decimation) → (frame stack) → VecMonitor; no VecNormalize (added by the caller)."""
+    from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor
 
     from seat_env.envs.sb3 import make_sb3_vec_env
 
     from .residual import DecimationVecEnv, ResidualVecEnv
 
     venv: Any = make_sb3_vec_env(task, num_envs=num_envs, seed=seed, **dict(env_kwargs))
+    dt = float(venv.venv.config.control_period)
     if reseed_every_reset:
         venv = _reseed_wrapper()(venv, seed)
     res = cfg["residual"]
     if res.get("enabled"):
         venv = ResidualVecEnv(venv, residual_scale=float(res.get("scale", 0.2)), baseline=res.get("baseline", "smc_qft"),
                               baseline_kwargs=res.get("baseline_kwargs") or {},
-                              obs_baseline_action=bool(res.get("obs_baseline_action", False)))
+                              obs_baseline_action=bool(res.get("obs_baseline_action", False)),
+                              hp_penalty=float(res.get("hp_penalty", 0.0) or 0.0),
+                              hp_cutoff_hz=float(res.get("hp_cutoff_hz", 20.0)),
+                              dt=dt)
     if cfg["decimation"] > 1:
         venv = DecimationVecEnv(venv, cfg["decimation"])
+    if int(cfg.get("frame_stack", 1)) > 1:
+        venv = VecFrameStack(venv, int(cfg["frame_stack"]))
     return VecMonitor(venv)
 
 
@@ -363,6 +373,7 @@ def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool) -> None:
 def _policy_meta(algo: str, env_id: str, cfg: Mapping[str, Any]) -> dict[str, Any]:
     res = cfg["residual"]
     return {"algo": algo.upper(), "env_id": env_id, "decimation": int(cfg["decimation"]),
+            "frame_stack": int(cfg.get("frame_stack", 1)),
             "normalize_obs": bool(cfg["normalize"].get("obs")),
             "residual": ({"baseline": res.get("baseline", "smc_qft"), "scale": float(res.get("scale", 0.2)),
                           "baseline_kwargs": res.get("baseline_kwargs") or {},
