@@ -85,6 +85,7 @@ N_TRUCK_OUT = len(TRUCK_OUTPUT_NAMES)
 (_MH, _KH1, _KH2, _CH1, _CH2, _A1, _MS, _MU, _JS, _JU, _S, _T, _AD,
  _KS1, _KS2, _CS1, _CS2, _KT1, _KT2, _CT1, _CT2,
  _AP, _PS, _ALPHA, _BETA, _GAMMA, _TAU, _XVMAX, _PREL) = range(len(TRUCK_PARAM_NAMES))
+_INV_MU, _INV_JU, _INV_MS, _INV_JS, _INV_MH, _INV_TAU = range(len(TRUCK_PARAM_NAMES), len(TRUCK_PARAM_NAMES) + 6)
 
 
 
@@ -143,18 +144,18 @@ def _eval(p, xu, thu, xs, ths, xh, vu, wu, vs, ws, vh, pl, xv, zl, zr, zld, zrd,
     fh = nonlinear_force(p[_KH1], p[_KH2], p[_CH1], p[_CH2], xh - zf, vh - vf)
     faf = p[_AP] * pl
 
-    au = ((fs1 + fs2) - (ft1 + ft2 + ft3 + ft4)) / p[_MU]
-    alu = (S * (fs1 - fs2) + T * (ft3 - ft2) + TA * (ft4 - ft1)) * cu / p[_JU]
-    as_ = (-(fs1 + fs2) + fh - faf) / p[_MS]
-    als = (S * (fs2 - fs1) + a1 * (fh - faf)) * cs / p[_JS]
-    ah = (faf - fh) / p[_MH]
+    au = ((fs1 + fs2) - (ft1 + ft2 + ft3 + ft4)) * p[_INV_MU]
+    alu = (S * (fs1 - fs2) + T * (ft3 - ft2) + TA * (ft4 - ft1)) * cu * p[_INV_JU]
+    as_ = (-(fs1 + fs2) + fh - faf) * p[_INV_MS]
+    als = (S * (fs2 - fs1) + a1 * (fh - faf)) * cs * p[_INV_JS]
+    ah = (faf - fh) * p[_INV_MH]
 
     # valve flow, eq. (36): sgn(Δp)·√|Δp| with Δp = P_s − sgn(x_v) P_L
     dp = p[_PS] - math.copysign(1.0, xv) * pl
     root = math.copysign(math.sqrt(abs(dp)), dp)
     valve = p[_GAMMA] * xv * root
     dpl = -p[_BETA] * pl - p[_ALPHA] * p[_AP] * (vh - vf) + valve
-    dxv = (u - xv) / p[_TAU]
+    dxv = (u - xv) * p[_INV_TAU]
 
     floor_a = as_ + a1 * (cs * als - ss * ws * ws)
     load_flow = valve / p[_ALPHA]
@@ -168,13 +169,16 @@ def _params_of(params, i):
     """Env ``i``'s column of the packed parameters as a tuple (``TRUCK_PARAM_NAMES`` order).
 
     A tuple of floats, not an array view, so the parallel loop does no reference counting on
-    the shared parameter array.
+    the shared parameter array; six reciprocals (``_INV_*``) follow the packed values.
     """
     return (params[0, i], params[1, i], params[2, i], params[3, i], params[4, i], params[5, i], params[6, i],
             params[7, i], params[8, i], params[9, i], params[10, i], params[11, i], params[12, i], params[13, i],
             params[14, i], params[15, i], params[16, i], params[17, i], params[18, i], params[19, i],
             params[20, i], params[21, i], params[22, i], params[23, i], params[24, i], params[25, i],
-            params[26, i], params[27, i], params[28, i])
+            params[26, i], params[27, i], params[28, i],
+            # reciprocals, so the 17 right-hand-side evaluations per step multiply, not divide
+            1.0 / params[_MU, i], 1.0 / params[_JU, i], 1.0 / params[_MS, i], 1.0 / params[_JS, i],
+            1.0 / params[_MH, i], 1.0 / params[_TAU, i])
 
 @njit(cache=True)
 def _eval_rows(state, params, road_z, road_zdot, spool_cmd, first, count):
