@@ -63,11 +63,16 @@ def plot_nichols(
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=6, ncol=2, loc="lower left")
+    return _save(fig, path)
+
+
+def _save(fig, path: str | Path) -> Path:
+    """Write ``fig`` as PNG at ``path`` (folders created) and close it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _plt().close(fig)
     return path
 
 
@@ -83,9 +88,4 @@ def plot_eta(path: str | Path, cases: dict[str, WorstCase], title: str = "worst 
     ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
