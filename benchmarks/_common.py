@@ -60,3 +60,12 @@ def best_rate(fn, calls: int, repeats: int, target_s: float) -> float:
         dt = time.perf_counter() - t0
         best = max(best, block / dt)
     return best
+
+
+def print_header(title: str, quick: bool, repeats: int, target: float) -> None:
+    """The run's title, the machine and the timing protocol."""
+    print(title + (" (--quick)" if quick else ""))
+    for line in machine_info():
+        print("  " + line)
+    print(f"  timing         : best of {repeats} repeats of ~{target:g} s each, after warm-up")
+    print()

@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from _common import best_rate, machine_info  # noqa: E402  (sibling module of the scripts)
+from _common import best_rate, print_header  # noqa: E402  (sibling module of the scripts)
 
 
 def single_stepper(env_id: str, action):
@@ -66,11 +66,7 @@ def main() -> None:
 
     import seat_env  # noqa: F401  (registers SeatEnv/*)
 
-    print("seat_env environment benchmark" + (" (--quick)" if args.quick else ""))
-    for line in machine_info():
-        print("  " + line)
-    print(f"  timing         : best of {repeats} repeats of ~{target:g} s each, after warm-up")
-    print()
+    print_header("seat_env environment benchmark", args.quick, repeats, target)
     t_start = time.perf_counter()
 
     seat_action = np.zeros(1, dtype=np.float32)

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from _common import best_rate, machine_info  # noqa: E402  (sibling module of the scripts)
+from _common import best_rate, print_header  # noqa: E402  (sibling module of the scripts)
 
 
 # --------------------------------------------------------------------------- workloads
@@ -108,11 +108,7 @@ def main() -> None:
     args = ap.parse_args()
     repeats, target = (3, 0.15) if args.quick else (7, 0.5)
 
-    print("seat_env physics-kernel benchmark" + (" (--quick)" if args.quick else ""))
-    for line in machine_info():
-        print("  " + line)
-    print(f"  timing         : best of {repeats} repeats of ~{target:g} s each, after warm-up")
-    print()
+    print_header("seat_env physics-kernel benchmark", args.quick, repeats, target)
 
     t_start = time.perf_counter()
     sizes = (1, 64, 4096)
