@@ -298,11 +298,20 @@ def test_default_substeps_follow_the_stiffness_analysis():
     assert abs(rk4_amplification(z) - math.exp(z)) > 0.01
 
 
-def test_small_angle_sincos_matches_libm():
-    from seat_env.dynamics.truck import _sincos
+def test_branch_free_sincos_matches_libm():
+    """The kernels' vectorisable sin/cos agree with libm within 2 ulp over the documented range."""
+    from seat_env._numerics import sincos
 
-    x = np.concatenate([np.linspace(-0.3, 0.3, 20001), [1e-12, -1e-300, 0.0, 0.2499999, 0.25, 1.0, -3.0]])
+    rng = np.random.default_rng(0)
+    x = np.concatenate([np.linspace(-0.3, 0.3, 20001), np.linspace(-50.0, 50.0, 20001),
+                        rng.uniform(-1e6, 1e6, 20000),
+                        [1e-12, -1e-300, 0.0, 0.25, 1.0, -3.0, math.pi / 4, math.pi / 2, math.pi, 1e5 * math.pi]])
     for v in x:
-        s, c = _sincos(v)
+        s, c = sincos(float(v))
+        assert abs(s - math.sin(v)) <= 4.5e-16, v
+        assert abs(c - math.cos(v)) <= 4.5e-16, v
+    # small angles (the roll of a running truck) to relative accuracy
+    for v in np.linspace(-0.3, 0.3, 2001):
+        s, c = sincos(float(v))
         assert s == pytest.approx(math.sin(v), rel=4e-16, abs=1e-300)
         assert c == pytest.approx(math.cos(v), rel=4e-16)

@@ -137,7 +137,19 @@ def test_compiled_sweep_equals_closed_form(mode):
     z, zd = RoadSweep(amplitude=0.004, right_phase=0.7, mode=mode).sample(t)
     np.testing.assert_allclose(z[0], 0.004 * np.sin(phase), rtol=0, atol=1e-15)
     np.testing.assert_allclose(z[1], 0.004 * np.sin(phase - 0.7), rtol=0, atol=1e-15)
-    np.testing.assert_allclose(zd[0], 0.004 * np.cos(phase) * rate, rtol=1e-12, atol=1e-14)
+    # The kernel's sin/cos agree with libm within ulp = 4.5e-16 absolute. Propagated: the sweep
+    # frequency's error d_omega (and, literal, t·d(omega_dot)), the phase error it integrates
+    # to over |t|, and both multiplied by the rate in zd = A cos(phase) rate.
+    ulp = 4.5e-16
+    d_omega = 2 * np.pi * 9.9 * ulp * (1 + 2 * np.pi * np.abs(t))
+    d_phase = d_omega * (1 + np.abs(t))
+
+    def assert_rate_close(actual, amplitude):
+        ref = amplitude * np.cos(phase) * rate
+        bound = amplitude * (np.abs(rate) * (ulp + d_phase) + d_omega * (1 + np.abs(t))) + 1e-12 * np.abs(ref)
+        assert np.all(np.abs(actual - ref) <= bound)
+
+    assert_rate_close(zd[0], 0.004)
     x, xd = SprungMassSweep(amplitude=0.3, mode=mode).sample(t)
     np.testing.assert_allclose(x[0], 0.3 * np.sin(phase), rtol=0, atol=1e-13)
-    np.testing.assert_allclose(xd[0], 0.3 * np.cos(phase) * rate, rtol=1e-12, atol=1e-12)
+    assert_rate_close(xd[0], 0.3)

@@ -8,9 +8,14 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba import njit, prange
 
-__all__ = ["INFO_ROWS", "finish_step"]
+from .._jit import serial_and_parallel
+
+__all__ = ["INFO_ROWS", "finish_step", "PARALLEL_MIN_N"]
+
+#: Batches at least this large use the threaded variant of the per-step kernels.
+PARALLEL_MIN_N = 256
 
 #: Rows of the info array ``finish_step`` fills (all SI floats).
 INFO_ROWS = ("t", "x_h", "x_hd", "tracking_error", "seat_accel", "x_s", "floor_accel", "actuator_force",
@@ -22,8 +27,7 @@ R_T, R_XH, R_XHD, R_ERR, R_ACC, R_XS, R_FACC, R_F, R_PL, R_XV, R_STROKE, R_FREQ,
     R_CT, R_CC, R_CCH, R_CE, R_Q, R_VH, R_VF = range(len(INFO_ROWS))
 
 
-@njit(cache=True)
-def finish_step(truck, state, out, knots0, knots1, dt, t1, freq, action, prev_action, command,
+def _finish_step(truck, state, out, knots0, knots1, dt, t1, freq, action, prev_action, command,
                 x_hd, xdot_hd, xddot_hd, a_wk, weights, force_limit, stroke_limit, terminate_on_end_stop,
                 steps, n_steps, max_cost, penalty, nonphysical_displacement,
                 noise, noise_pos, use_noise, obs_scale, obs_bound, full_state, duration,
@@ -34,7 +38,7 @@ def finish_step(truck, state, out, knots0, knots1, dt, t1, freq, action, prev_ac
     ``penalty`` on termination. The state of an env found non-physical is zeroed (it ends).
     """
     n = state.shape[1]
-    for i in range(n):
+    for i in prange(n):
         bad = False
         if truck:
             for k in range(12):
@@ -88,27 +92,26 @@ def finish_step(truck, state, out, knots0, knots1, dt, t1, freq, action, prev_ac
         end_stop[i] = stop
         nonphysical[i] = nonphys
 
-        row = info[:, i]
-        row[R_T] = t1[i]
-        row[R_XH] = x_h
-        row[R_XHD] = x_hd[i]
-        row[R_ERR] = err
-        row[R_ACC] = seat_acc
-        row[R_XS] = floor_pos
-        row[R_FACC] = floor_acc
-        row[R_F] = force
-        row[R_PL] = p_l
-        row[R_XV] = x_v
-        row[R_STROKE] = stroke
-        row[R_FREQ] = freq[i] if math.isfinite(freq[i]) else 0.0
-        row[R_CMD] = command[i]
-        row[R_CT] = ct
-        row[R_CC] = cc
-        row[R_CCH] = cch
-        row[R_CE] = ce
-        row[R_Q] = load_flow
-        row[R_VH] = xdot_h
-        row[R_VF] = floor_vel
+        info[R_T, i] = t1[i]
+        info[R_XH, i] = x_h
+        info[R_XHD, i] = x_hd[i]
+        info[R_ERR, i] = err
+        info[R_ACC, i] = seat_acc
+        info[R_XS, i] = floor_pos
+        info[R_FACC, i] = floor_acc
+        info[R_F, i] = force
+        info[R_PL, i] = p_l
+        info[R_XV, i] = x_v
+        info[R_STROKE, i] = stroke
+        info[R_FREQ, i] = freq[i] if math.isfinite(freq[i]) else 0.0
+        info[R_CMD, i] = command[i]
+        info[R_CT, i] = ct
+        info[R_CC, i] = cc
+        info[R_CCH, i] = cch
+        info[R_CE, i] = ce
+        info[R_Q, i] = load_flow
+        info[R_VH, i] = xdot_h
+        info[R_VF, i] = floor_vel
         if nonphys:
             for k in range(info.shape[0]):
                 if not math.isfinite(info[k, i]):
@@ -136,6 +139,15 @@ def finish_step(truck, state, out, knots0, knots1, dt, t1, freq, action, prev_ac
                     write_obs(obs, i, 12 + k, extra[k], obs_scale, obs_bound)
             else:
                 write_obs(obs, i, 12, frac, obs_scale, obs_bound)
+
+
+_finish_serial, _finish_parallel = serial_and_parallel(_finish_step)
+
+
+def finish_step(*args):
+    """Run :func:`_finish_step` (arguments as there), threaded for batches of ``PARALLEL_MIN_N`` or more."""
+    kernel = _finish_parallel if args[1].shape[1] >= PARALLEL_MIN_N else _finish_serial
+    kernel(*args)
 
 
 @njit(inline="always", cache=True)

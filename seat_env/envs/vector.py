@@ -75,8 +75,9 @@ class SeatVectorEnv(VectorEnv):
     def step(self, actions):
         sim = self.sim
         reward, terminated, truncated, arrays = sim.step(actions)
-        obs = sim.last_obs.copy()
-        info: dict[str, Any] = {k: arrays[k].copy() for k in INFO_KEYS + _BOOL_KEYS}
+        # every array sim.step returns is fresh (allocated in that step), so none is copied
+        obs = sim.last_obs
+        info: dict[str, Any] = {k: arrays[k] for k in INFO_KEYS + _BOOL_KEYS}
         done = terminated | truncated
         mode = self.metadata["autoreset_mode"]
         if mode == AutoresetMode.NEXT_STEP and self._autoreset.any():

@@ -20,6 +20,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from .._jit import serial_and_parallel
+
 __all__ = ["QUANTITIES", "sos_step", "sos_filter_into", "accumulate", "as_kernel_vec"]
 
 #: Quantities of the accumulator state (columns of ``E``, rows of its
@@ -94,8 +96,7 @@ def sos_step(sos, zi, x):
     return y
 
 
-@numba.njit(cache=True)
-def accumulate(E, sos_w, zi_seat, zi_floor, sos_hp, zi_hp, buf,
+def _accumulate(E, sos_w, zi_seat, zi_floor, sos_hp, zi_hp, buf,
                t, x_h, x_hd, seat_accel, floor_accel, F, stroke, load_pressure, load_flow,
                t_win, force_thr, stroke_limit, alpha, one_m_alpha, dt, sup_dt,
                has_force_limit, has_stroke, has_stroke_limit, has_flow, has_supply, has_pressure):
@@ -109,7 +110,8 @@ def accumulate(E, sos_w, zi_seat, zi_floor, sos_hp, zi_hp, buf,
     computed them (``t_win = t_reach - WINDOW_EPS``, ``force_thr = (1 - rtol)
     * force_limit``, ``one_m_alpha = 1 - alpha``, ``sup_dt = supply_pressure
     * dt``). The filters vectorise over envs; the sums loop is scalar per env
-    (one env's sums are contiguous). Optional blocks run as separate loops.
+    (one env's sums are contiguous). Optional blocks run as separate loops. Batches of
+    ``PARALLEL_MIN_N`` envs or more run the env loops threaded (same operations per env).
     """
     n = t.shape[0]
     hp = buf[0]
@@ -119,7 +121,7 @@ def accumulate(E, sos_w, zi_seat, zi_floor, sos_hp, zi_hp, buf,
     sos_filter_into(sos_hp, zi_hp, F, hp)
     sos_filter_into(sos_w, zi_seat, seat_accel, aws_b)
     sos_filter_into(sos_w, zi_floor, floor_accel, awf_b)
-    for j in range(n):
+    for j in numba.prange(n):
         w = 1.0 if t[j] >= t_win else 0.0
         win[j] = w
         E[j, Q_N_ALL] += 1.0
@@ -166,31 +168,42 @@ def accumulate(E, sos_w, zi_seat, zi_floor, sos_hp, zi_hp, buf,
         E[j, Q_AWF2_WIN] += (awf * awf) * w
 
     if has_force_limit:
-        for j in range(n):
+        for j in numba.prange(n):
             E[j, Q_N_LIM] += (1.0 if abs(F[j]) >= force_thr else 0.0) * win[j]
 
     if has_stroke:
-        for j in range(n):
+        for j in numba.prange(n):
             a = abs(stroke[j])
             E[j, Q_SMAX] = _npmax(E[j, Q_SMAX], a)
         if has_stroke_limit:
-            for j in range(n):
+            for j in numba.prange(n):
                 b = 1.0 if abs(stroke[j]) >= stroke_limit else 0.0
                 E[j, Q_HITS] += (1.0 - E[j, Q_S_PREV_HIT]) * b
                 E[j, Q_S_PREV_HIT] = b
 
     if has_flow:
         if has_supply:
-            for j in range(n):
+            for j in numba.prange(n):
                 E[j, Q_E_SUP] += abs(load_flow[j]) * sup_dt
         if has_pressure:
-            for j in range(n):
+            for j in numba.prange(n):
                 a = load_pressure[j] * load_flow[j]
                 E[j, Q_P_HYD_WIN] += a * win[j]
                 E[j, Q_E_HYD] += a * dt
                 a = abs(a)
                 E[j, Q_E_HYD_ABS] += a * dt
                 E[j, Q_P_HYD_PK] = _npmax(E[j, Q_P_HYD_PK], a)
+
+
+_accumulate_serial, _accumulate_parallel = serial_and_parallel(_accumulate)
+#: Batches at least this large use the threaded variant of :func:`accumulate`.
+PARALLEL_MIN_N = 256
+
+
+def accumulate(E, *args):
+    """:func:`_accumulate` (arguments as there), threaded for batches of ``PARALLEL_MIN_N`` or more."""
+    (_accumulate_parallel if E.shape[0] >= PARALLEL_MIN_N else _accumulate_serial)(E, *args)
+
 
 def as_kernel_vec(a: np.ndarray) -> np.ndarray:
     """``a`` (float64 ndarray) itself if C-contiguous, aligned and writeable, else a copy.

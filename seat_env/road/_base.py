@@ -1,7 +1,7 @@
 """Shared base classes and argument checks for the excitation library.
 
 Nothing here imports from other parts of :mod:`seat_env` (the excitation library is
-self-contained: numpy/scipy only).
+self-contained: numpy/scipy, and the shared elementary functions of ``seat_env._numerics``).
 """
 
 from __future__ import annotations

@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .._numerics import sincos
 from ._base import Excitation, as_time, check_finite
 
 __all__ = [
@@ -87,40 +88,54 @@ def sweep_phase(t: np.ndarray) -> np.ndarray:
     return _TWO_PI * (_F0_HZ * t + _F1_HZ * _int_abs_sin(t))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sweep_tracks(t, amplitude, offsets, literal):
     """Compiled ``(z, ż)`` of shape (len(offsets), N): ``A sin(phase − offset)`` per track.
 
     The same formulas as :func:`sweep_phase` and :func:`_phase_and_rate` in one call per step
-    (the environments sample the sweep every control period).
+    (the environments sample the sweep every control period), with the branch-free
+    :func:`seat_env._numerics.sincos` (within 2 ulp of libm) so the env loop vectorises.
     """
     n = t.shape[0]
     m = offsets.shape[0]
     z = np.empty((m, n))
     zd = np.empty((m, n))
+    phase = np.empty(n)
+    rate = np.empty(n)
     for i in range(n):
         ti = t[i]
-        s = math.sin(_TWO_PI * ti)
+        s, c = sincos(_TWO_PI * ti)
         omega = _TWO_PI * (_F0_HZ + _F1_HZ * abs(s))
         if literal:
             sgn = 0.0 if s == 0.0 else (1.0 if s > 0.0 else -1.0)
-            omega_dot = _TWO_PI * _F1_HZ * _TWO_PI * math.cos(_TWO_PI * ti) * sgn
-            phase = omega * ti
-            rate = omega + ti * omega_dot
+            omega_dot = _TWO_PI * _F1_HZ * _TWO_PI * c * sgn
+            phase[i] = omega * ti
+            rate[i] = omega + ti * omega_dot
         else:
             a = abs(ti)
             mm = math.floor(2.0 * a)
             r = a - 0.5 * mm
-            integral = mm / math.pi + (1.0 - math.cos(_TWO_PI * r)) / _TWO_PI
+            integral = mm / math.pi + (1.0 - sincos(_TWO_PI * r)[1]) / _TWO_PI
             if ti < 0.0:
                 integral = -integral
-            phase = _TWO_PI * (_F0_HZ * ti + _F1_HZ * integral)
-            rate = omega
-        for k in range(m):
-            ph = phase - offsets[k]
-            z[k, i] = amplitude * math.sin(ph)
-            zd[k, i] = amplitude * math.cos(ph) * rate
+            phase[i] = _TWO_PI * (_F0_HZ * ti + _F1_HZ * integral)
+            rate[i] = omega
+    for k in range(m):  # env loop innermost, so it vectorises
+        off = offsets[k]
+        for i in range(n):
+            sp, cp = sincos(phase[i] - off)
+            z[k, i] = amplitude * sp
+            zd[k, i] = amplitude * cp * rate[i]
     return z, zd
+
+
+@njit(cache=True, error_model="numpy")
+def _sweep_frequency_hz(t):
+    """Compiled :func:`sweep_frequency_hz` for the environments' (N,) time arrays."""
+    f = np.empty(t.shape[0])
+    for i in range(t.shape[0]):
+        f[i] = _F0_HZ + _F1_HZ * abs(sincos(_TWO_PI * t[i])[0])
+    return f
 
 
 def _check_mode(mode: str) -> str:
@@ -151,7 +166,7 @@ class _SweepBase(Excitation):
         ``mode="literal"`` the signal's true instantaneous frequency is
         :meth:`instantaneous_frequency_hz` instead.
         """
-        return sweep_frequency_hz(as_time(t))
+        return _sweep_frequency_hz(as_time(t))
 
     def instantaneous_frequency_hz(self, t: np.ndarray) -> np.ndarray:
         """True instantaneous frequency of the signal, ``(dphase/dt)/2π`` [Hz]."""
