@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .._jit import serial_and_parallel
 from .common import nonlinear_force, stage_hermite_table
 
 __all__ = ["SEAT_ONLY_STATE_NAMES", "seat_only_rhs", "seat_only_step"]
@@ -53,43 +54,47 @@ def seat_only_rhs(state, params, x_s, xdot_s, force, nonlinear):
     return out
 
 
-def _make_step(variant: str):
-    def step(state, params, knots0, knots1, force, dt, n_sub, herm, nonlinear, out):
-        n = state.shape[1]
-        h = dt / n_sub
-        for i in prange(n):
-            x = state[0, i]
-            v = state[1, i]
-            for sub in range(n_sub):
-                xs0 = herm[sub, 0, 0, 0] * knots0[0, i] + herm[sub, 0, 0, 1] * knots0[1, i] + herm[sub, 0, 0, 2] * knots1[0, i] + herm[sub, 0, 0, 3] * knots1[1, i]
-                vs0 = herm[sub, 0, 1, 0] * knots0[0, i] + herm[sub, 0, 1, 1] * knots0[1, i] + herm[sub, 0, 1, 2] * knots1[0, i] + herm[sub, 0, 1, 3] * knots1[1, i]
-                xsm = herm[sub, 1, 0, 0] * knots0[0, i] + herm[sub, 1, 0, 1] * knots0[1, i] + herm[sub, 1, 0, 2] * knots1[0, i] + herm[sub, 1, 0, 3] * knots1[1, i]
-                vsm = herm[sub, 1, 1, 0] * knots0[0, i] + herm[sub, 1, 1, 1] * knots0[1, i] + herm[sub, 1, 1, 2] * knots1[0, i] + herm[sub, 1, 1, 3] * knots1[1, i]
-                xs1 = herm[sub, 2, 0, 0] * knots0[0, i] + herm[sub, 2, 0, 1] * knots0[1, i] + herm[sub, 2, 0, 2] * knots1[0, i] + herm[sub, 2, 0, 3] * knots1[1, i]
-                vs1 = herm[sub, 2, 1, 0] * knots0[0, i] + herm[sub, 2, 1, 1] * knots0[1, i] + herm[sub, 2, 1, 2] * knots1[0, i] + herm[sub, 2, 1, 3] * knots1[1, i]
-                k1x = v
-                k1v = _accel(params, i, x, v, xs0, vs0, force[i], nonlinear)
-                k2x = v + 0.5 * h * k1v
-                k2v = _accel(params, i, x + 0.5 * h * k1x, k2x, xsm, vsm, force[i], nonlinear)
-                k3x = v + 0.5 * h * k2v
-                k3v = _accel(params, i, x + 0.5 * h * k2x, k3x, xsm, vsm, force[i], nonlinear)
-                k4x = v + h * k3v
-                k4v = _accel(params, i, x + h * k3x, k4x, xs1, vs1, force[i], nonlinear)
-                x += (h / 6.0) * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-                v += (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
-            state[0, i] = x
-            state[1, i] = v
-            out[0, i] = _accel(params, i, x, v, knots1[0, i], knots1[1, i], force[i], nonlinear)
-
-    # a distinct name per variant: numba's on-disk cache is keyed by the function's name and
-    # signature, so a shared name would hand the parallel dispatcher the serial machine code
-    step.__name__ = step.__qualname__ = f"_seat_only_step_{variant}"
-    return step
+@njit(cache=True, error_model="numpy")
+def _seat_block(state, params, knots0, knots1, force, h, n_sub, herm, nonlinear, lo, hi, out):
+    """Advance envs ``lo .. hi`` by ``n_sub`` RK4 substeps of ``h`` seconds (force held)."""
+    for i in range(lo, hi):
+        x = state[0, i]
+        v = state[1, i]
+        for sub in range(n_sub):
+            xs0 = herm[sub, 0, 0, 0] * knots0[0, i] + herm[sub, 0, 0, 1] * knots0[1, i] + herm[sub, 0, 0, 2] * knots1[0, i] + herm[sub, 0, 0, 3] * knots1[1, i]
+            vs0 = herm[sub, 0, 1, 0] * knots0[0, i] + herm[sub, 0, 1, 1] * knots0[1, i] + herm[sub, 0, 1, 2] * knots1[0, i] + herm[sub, 0, 1, 3] * knots1[1, i]
+            xsm = herm[sub, 1, 0, 0] * knots0[0, i] + herm[sub, 1, 0, 1] * knots0[1, i] + herm[sub, 1, 0, 2] * knots1[0, i] + herm[sub, 1, 0, 3] * knots1[1, i]
+            vsm = herm[sub, 1, 1, 0] * knots0[0, i] + herm[sub, 1, 1, 1] * knots0[1, i] + herm[sub, 1, 1, 2] * knots1[0, i] + herm[sub, 1, 1, 3] * knots1[1, i]
+            xs1 = herm[sub, 2, 0, 0] * knots0[0, i] + herm[sub, 2, 0, 1] * knots0[1, i] + herm[sub, 2, 0, 2] * knots1[0, i] + herm[sub, 2, 0, 3] * knots1[1, i]
+            vs1 = herm[sub, 2, 1, 0] * knots0[0, i] + herm[sub, 2, 1, 1] * knots0[1, i] + herm[sub, 2, 1, 2] * knots1[0, i] + herm[sub, 2, 1, 3] * knots1[1, i]
+            k1x = v
+            k1v = _accel(params, i, x, v, xs0, vs0, force[i], nonlinear)
+            k2x = v + 0.5 * h * k1v
+            k2v = _accel(params, i, x + 0.5 * h * k1x, k2x, xsm, vsm, force[i], nonlinear)
+            k3x = v + 0.5 * h * k2v
+            k3v = _accel(params, i, x + 0.5 * h * k2x, k3x, xsm, vsm, force[i], nonlinear)
+            k4x = v + h * k3v
+            k4v = _accel(params, i, x + h * k3x, k4x, xs1, vs1, force[i], nonlinear)
+            x += (h / 6.0) * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+            v += (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+        state[0, i] = x
+        state[1, i] = v
+        out[0, i] = _accel(params, i, x, v, knots1[0, i], knots1[1, i], force[i], nonlinear)
 
 
-_seat_step_serial = njit(cache=True, error_model="numpy")(_make_step("serial"))
-# error_model="numpy": no ZeroDivisionError branch, which would keep prange serial
-_seat_step_parallel = njit(cache=True, parallel=True, error_model="numpy")(_make_step("parallel"))
+#: Envs per block of the threaded step.
+BLOCK = 256
+
+
+def _seat_only_step(state, params, knots0, knots1, force, dt, n_sub, herm, nonlinear, out):
+    n = state.shape[1]
+    h = dt / n_sub
+    for b in prange((n + BLOCK - 1) // BLOCK):
+        lo = b * BLOCK
+        _seat_block(state, params, knots0, knots1, force, h, n_sub, herm, nonlinear, lo, min(n, lo + BLOCK), out)
+
+
+_seat_step_serial, _seat_step_parallel = serial_and_parallel(_seat_only_step)
 _HERM: dict[tuple[int, float], np.ndarray] = {}
 
 

@@ -1,7 +1,22 @@
-"""Compiled per-step bookkeeping of the environment shell: reward, termination, observation, info.
+"""The environments' fused compiled step: one call advances all N envs by one control period.
 
-One call per control step for all N envs replaces some forty small numpy operations (they
-dominated the step time of the single env). Pure: every input and output is an array argument.
+One call per control step does, env by env (in blocks of ``BLOCK``, threaded for large N):
+the action delay line, the excitation at the end of the period (sweeps are evaluated here;
+other excitations are sampled by Python into the ``knots1`` rows first), the physics kernel
+(:func:`seat_env.dynamics.truck._step_block` or :func:`seat_env.dynamics.seat_only._seat_block`,
+the same code ``truck_step`` / ``seat_only_step`` run), the reference, the causal Wk comfort
+filter of the reward, reward / termination / observation / info, and the streaming episode
+metrics (:func:`seat_env.metrics._kernels.accumulate_range`). Numba's argument dispatch costs
+~0.1 µs per array, so everything lives in nine arrays:
+
+* ``W`` (rows, N) float64 — every per-env mutable quantity, one row each (layout below);
+* ``P`` (P, N) the packed model parameters; ``C`` (1-D) task constants and coefficient tables;
+* ``action`` (N,) the clipped actions; ``obs`` (N, n_obs) float32 and ``info`` (INFO_ROWS, N)
+  float64 outputs; ``noise`` (chunk, 12, N) pre-drawn sensor noise; ``E``, ``Z`` the metrics
+  accumulator's running sums and flat filter states (``EpisodeMetricsAccumulator.kernel_spec``).
+
+Pure: no state outside the arguments. Every per-env operation is the one the unfused code did,
+in the same order, so results are bit-identical to stepping the pieces one by one.
 """
 
 from __future__ import annotations
@@ -11,34 +26,144 @@ import math
 from numba import njit, prange
 
 from .._jit import serial_and_parallel
+from .._numerics import sincos
+from ..dynamics.seat_only import _seat_block
+from ..dynamics.truck import BLOCK, _step_block
+from ..metrics._kernels import accumulate_range, sos_filter_range
+from ..road.reference import sine_reference
+from ..road.sweep import sweep_frequency_scalar, sweep_phase_rate
 
-__all__ = ["INFO_ROWS", "finish_step", "PARALLEL_MIN_N"]
+__all__ = ["INFO_ROWS", "W_ROWS", "CONSTS", "BLOCK", "PARALLEL_MIN_N", "env_step"]
 
-#: Batches at least this large use the threaded variant of the per-step kernels.
+#: Batches at least this large use the threaded variant.
 PARALLEL_MIN_N = 256
 
-#: Rows of the info array ``finish_step`` fills (all SI floats).
+#: Rows of the ``info`` array (all float64; the last five are 0/1 flags and the reward).
 INFO_ROWS = ("t", "x_h", "x_hd", "tracking_error", "seat_accel", "x_s", "floor_accel", "actuator_force",
              "load_pressure", "spool_position", "stroke", "excitation_freq_hz", "action_applied",
              "cost_tracking", "cost_comfort", "cost_chattering", "cost_effort", "load_flow", "xdot_h",
-             "floor_vel")
-_R = {name: k for k, name in enumerate(INFO_ROWS)}
-R_T, R_XH, R_XHD, R_ERR, R_ACC, R_XS, R_FACC, R_F, R_PL, R_XV, R_STROKE, R_FREQ, R_CMD, \
-    R_CT, R_CC, R_CCH, R_CE, R_Q, R_VH, R_VF = range(len(INFO_ROWS))
+             "floor_vel", "reward", "terminated", "truncated", "end_stop", "nonphysical")
+(R_T, R_XH, R_XHD, R_ERR, R_ACC, R_XS, R_FACC, R_F, R_PL, R_XV, R_STROKE, R_FREQ, R_CMD,
+ R_CT, R_CC, R_CCH, R_CE, R_Q, R_VH, R_VF, R_REWARD, R_TERM, R_TRUNC, R_STOP, R_NONPHYS) = range(len(INFO_ROWS))
+
+#: Fixed rows of ``W``; the model state starts at row ``W_X`` and the variable-size blocks
+#: (knots at the start and end of the period, kernel outputs, comfort-filter state, metrics
+#: scratch, action delay line) follow at the rows ``C[C_ROW_*]``.
+W_ROWS = ("t", "steps", "prev_action", "floor_accel", "noise_pos")
+W_T, W_STEPS, W_PREV, W_FACC, W_NPOS = range(len(W_ROWS))
+W_X = len(W_ROWS)
+
+#: Entries of the constants vector ``C`` (coefficient tables follow at ``C[C_OFF_*]``).
+CONSTS = ("truck", "dt", "n_sub", "action_scale", "n_delay", "exc_kind", "exc_amplitude", "exc_tracks",
+          "exc_offset0", "exc_offset1", "ref_amplitude", "ref_omega", "w_tracking", "w_comfort",
+          "w_chattering", "w_effort", "force_limit", "stroke_limit", "terminate_on_end_stop", "n_steps",
+          "max_cost", "penalty", "nonphysical_displacement", "use_noise", "obs_bound", "full_state",
+          "duration", "nonlinear", "has_freq", "row_k0", "row_k1", "row_out", "row_zc", "row_buf",
+          "row_delay", "nsec_c", "off_sos_c", "off_herm", "off_obs_scale", "n_obs",
+          "m_t_win", "m_force_thr", "m_stroke_limit", "m_alpha", "m_one_m_alpha", "m_dt", "m_sup_dt",
+          "m_has_force_limit", "m_has_stroke_limit", "m_has_supply", "m_nsec_w", "m_off_sos_w",
+          "m_nsec_hp", "m_off_sos_hp")
+(C_TRUCK, C_DT, C_NSUB, C_ACTION_SCALE, C_NDELAY, C_EXC_KIND, C_EXC_AMP, C_EXC_TRACKS,
+ C_EXC_OFF0, C_EXC_OFF1, C_REF_AMP, C_REF_OMEGA, C_W_TRACK, C_W_COMFORT,
+ C_W_CHATTER, C_W_EFFORT, C_FORCE_LIMIT, C_STROKE_LIMIT, C_TERM_END_STOP, C_NSTEPS,
+ C_MAX_COST, C_PENALTY, C_NONPHYS, C_USE_NOISE, C_OBS_BOUND, C_FULL_STATE,
+ C_DURATION, C_NONLINEAR, C_HAS_FREQ, C_ROW_K0, C_ROW_K1, C_ROW_OUT, C_ROW_ZC, C_ROW_BUF,
+ C_ROW_DELAY, C_NSEC_C, C_OFF_SOS_C, C_OFF_HERM, C_OFF_OBS_SCALE, C_N_OBS,
+ C_M_T_WIN, C_M_FORCE_THR, C_M_STROKE_LIMIT, C_M_ALPHA, C_M_ONE_M_ALPHA, C_M_DT, C_M_SUP_DT,
+ C_M_HAS_FORCE_LIMIT, C_M_HAS_STROKE_LIMIT, C_M_HAS_SUPPLY, C_M_NSEC_W, C_M_OFF_SOS_W,
+ C_M_NSEC_HP, C_M_OFF_SOS_HP) = range(len(CONSTS))
+#: Excitation kinds: sampled by Python into the ``knots1`` rows, or a sweep evaluated here.
+EXC_EXTERNAL, EXC_SWEEP, EXC_SWEEP_LITERAL = 0, 1, 2
 
 
-def _finish_step(truck, state, out, knots0, knots1, dt, t1, freq, action, prev_action, command,
-                x_hd, xdot_hd, xddot_hd, a_wk, weights, force_limit, stroke_limit, terminate_on_end_stop,
-                steps, n_steps, max_cost, penalty, nonphysical_displacement,
-                noise, noise_pos, use_noise, obs_scale, obs_bound, full_state, duration,
-                info, obs, reward, terminated, truncated, end_stop, nonphysical):
-    """Fill ``info`` (rows ``INFO_ROWS``), ``obs`` (N, n_obs float32), reward and flags.
+@njit(inline="always", cache=True)
+def _write_obs(obs, i, k, value, scale, bound):
+    v = value / scale[k]
+    if v != v:  # NaN -> 0; +-inf clip to the bound
+        v = 0.0
+    obs[i, k] = min(max(v, -bound), bound)
 
-    ``weights`` = (tracking, comfort, chattering, effort); reward ``exp(-min(cost, max_cost))``,
-    ``penalty`` on termination. The state of an env found non-physical is zeroed (it ends).
-    """
-    n = state.shape[1]
-    for i in prange(n):
+
+@njit(cache=True, error_model="numpy")
+def _env_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
+    """One control step of envs ``lo .. hi`` (at most ``BLOCK``); see the module docstring."""
+    n = W.shape[1]
+    truck = C[C_TRUCK] != 0.0
+    dt = C[C_DT]
+    n_sub = int(C[C_NSUB])
+    n_state = 12 if truck else 2
+    n_knots = 4 if truck else 2
+    n_out = 7 if truck else 1
+    r_k0 = int(C[C_ROW_K0])
+    r_k1 = int(C[C_ROW_K1])
+    r_out = int(C[C_ROW_OUT])
+    r_zc = int(C[C_ROW_ZC])
+    r_buf = int(C[C_ROW_BUF])
+    r_d = int(C[C_ROW_DELAY])
+    n_delay = int(C[C_NDELAY])
+    nsec_c = int(C[C_NSEC_C])
+    state = W[W_X:W_X + n_state]
+    knots0 = W[r_k0:r_k0 + n_knots]
+    knots1 = W[r_k1:r_k1 + n_knots]
+    out = W[r_out:r_out + n_out]
+    herm = C[int(C[C_OFF_HERM]):int(C[C_OFF_HERM]) + n_sub * 24].reshape((n_sub, 3, 2, 4))
+    sos_c = C[int(C[C_OFF_SOS_C]):int(C[C_OFF_SOS_C]) + nsec_c * 6].reshape((nsec_c, 6))
+    n_obs = int(C[C_N_OBS])
+    obs_scale = C[int(C[C_OFF_OBS_SCALE]):int(C[C_OFF_OBS_SCALE]) + n_obs]
+    scale = C[C_ACTION_SCALE]
+    exc_kind = int(C[C_EXC_KIND])
+    literal = exc_kind == EXC_SWEEP_LITERAL
+    tracks = int(C[C_EXC_TRACKS])
+    amp = C[C_EXC_AMP]
+    cmd = info[R_CMD]
+    t1 = info[R_T]
+
+    # action delay line, command, end-of-period time and (sweeps) excitation knots
+    for i in range(lo, hi):
+        a = action[i]
+        if n_delay > 0:
+            applied = W[r_d, i]
+            for k in range(n_delay - 1):
+                W[r_d + k, i] = W[r_d + k + 1, i]
+            W[r_d + n_delay - 1, i] = a
+        else:
+            applied = a
+        cmd[i] = applied * scale
+        ti = W[W_T, i] + dt
+        t1[i] = ti
+        if exc_kind != EXC_EXTERNAL:
+            phase, rate = sweep_phase_rate(ti, literal)
+            for k in range(tracks):
+                sp, cp = sincos(phase - (C[C_EXC_OFF0] if k == 0 else C[C_EXC_OFF1]))
+                knots1[k, i] = amp * sp
+                knots1[tracks + k, i] = amp * cp * rate
+
+    # the physics kernel (the one truck_step / seat_only_step run)
+    if truck:
+        _step_block(state, P, knots0, knots1, cmd, herm, n_sub, dt / n_sub, lo, hi, out)
+    else:
+        _seat_block(state, P, knots0, knots1, cmd, dt / n_sub, n_sub, herm, C[C_NONLINEAR] != 0.0, lo, hi, out)
+
+    # reward's causal Wk comfort filter on the seat acceleration (into the cost_comfort row)
+    a_wk = info[R_CC]
+    sos_filter_range(sos_c, W[r_zc:r_zc + 2 * nsec_c].reshape(-1), n, out[0], a_wk, lo, hi)
+
+    w_t, w_c, w_ch, w_e = C[C_W_TRACK], C[C_W_COMFORT], C[C_W_CHATTER], C[C_W_EFFORT]
+    force_limit = C[C_FORCE_LIMIT]
+    stroke_limit = C[C_STROKE_LIMIT]
+    terminate_on_end_stop = C[C_TERM_END_STOP] != 0.0
+    n_steps = C[C_NSTEPS]
+    max_cost = C[C_MAX_COST]
+    penalty = C[C_PENALTY]
+    nonphysical_displacement = C[C_NONPHYS]
+    use_noise = C[C_USE_NOISE] != 0.0
+    obs_bound = C[C_OBS_BOUND]
+    full_state = C[C_FULL_STATE] != 0.0
+    duration = C[C_DURATION]
+    has_freq = C[C_HAS_FREQ] != 0.0
+    ref_b, ref_w = C[C_REF_AMP], C[C_REF_OMEGA]
+    for i in range(lo, hi):
+        W[W_STEPS, i] += 1.0
         bad = False
         if truck:
             for k in range(12):
@@ -66,17 +191,18 @@ def _finish_step(truck, state, out, knots0, knots1, dt, t1, freq, action, prev_a
             floor_pos = knots1[0, i]
             floor_vel = knots1[1, i]
             floor_acc = (knots1[1, i] - knots0[1, i]) / dt
-            force = command[i]
+            force = cmd[i]
             load_flow = 0.0
             p_l = 0.0
             x_v = 0.0
+        x_hd, xdot_hd, xddot_hd = sine_reference(t1[i], ref_b, ref_w)
         stroke = x_h - floor_pos
-        err = x_h - x_hd[i]
-        da = action[i] - prev_action[i]
-        ct = weights[0] * (err / 0.01) ** 2
-        cc = weights[1] * a_wk[i] ** 2
-        cch = weights[2] * da * da
-        ce = weights[3] * (force / force_limit) ** 2
+        err = x_h - x_hd
+        da = action[i] - W[W_PREV, i]
+        ct = w_t * (err / 0.01) ** 2
+        cc = w_c * a_wk[i] ** 2
+        cch = w_ch * da * da
+        ce = w_e * (force / force_limit) ** 2
         cost = ct + cc + cch + ce
         if not (cost <= max_cost):  # also catches NaN
             cost = max_cost
@@ -86,15 +212,13 @@ def _finish_step(truck, state, out, knots0, knots1, dt, t1, freq, action, prev_a
         term = nonphys or (stop and terminate_on_end_stop)
         if term:
             r = penalty
-        reward[i] = r
-        terminated[i] = term
-        truncated[i] = (steps[i] >= n_steps) and not term
-        end_stop[i] = stop
-        nonphysical[i] = nonphys
-
-        info[R_T, i] = t1[i]
+        info[R_REWARD, i] = r
+        info[R_TERM, i] = 1.0 if term else 0.0
+        info[R_TRUNC, i] = 1.0 if (W[W_STEPS, i] >= n_steps and not term) else 0.0
+        info[R_STOP, i] = 1.0 if stop else 0.0
+        info[R_NONPHYS, i] = 1.0 if nonphys else 0.0
         info[R_XH, i] = x_h
-        info[R_XHD, i] = x_hd[i]
+        info[R_XHD, i] = x_hd
         info[R_ERR, i] = err
         info[R_ACC, i] = seat_acc
         info[R_XS, i] = floor_pos
@@ -103,8 +227,7 @@ def _finish_step(truck, state, out, knots0, knots1, dt, t1, freq, action, prev_a
         info[R_PL, i] = p_l
         info[R_XV, i] = x_v
         info[R_STROKE, i] = stroke
-        info[R_FREQ, i] = freq[i] if math.isfinite(freq[i]) else 0.0
-        info[R_CMD, i] = command[i]
+        info[R_FREQ, i] = sweep_frequency_scalar(t1[i]) if has_freq else 0.0
         info[R_CT, i] = ct
         info[R_CC, i] = cc
         info[R_CCH, i] = cch
@@ -112,47 +235,67 @@ def _finish_step(truck, state, out, knots0, knots1, dt, t1, freq, action, prev_a
         info[R_Q, i] = load_flow
         info[R_VH, i] = xdot_h
         info[R_VF, i] = floor_vel
-        if nonphys:
-            for k in range(info.shape[0]):
+        if nonphys:  # the episode ends here: keep the outputs and the state finite
+            for k in range(len(INFO_ROWS)):
                 if not math.isfinite(info[k, i]):
                     info[k, i] = 0.0
-            for k in range(state.shape[0]):
+            for k in range(n_state):
                 if not math.isfinite(state[k, i]):
                     state[k, i] = 0.0
 
-        m = (x_h, xdot_h, x_hd[i], xdot_hd[i], xddot_hd[i], floor_pos, floor_vel, floor_acc,
+        m = (x_h, xdot_h, x_hd, xdot_hd, xddot_hd, floor_pos, floor_vel, floor_acc,
              stroke, p_l, x_v, action[i])
-        p = noise_pos[i]
+        p = int(W[W_NPOS, i])
         for k in range(12):
             v = m[k]
             if use_noise:
                 v += noise[p, k, i]
-            write_obs(obs, i, k, v, obs_scale, obs_bound)
+            _write_obs(obs, i, k, v, obs_scale, obs_bound)
         if use_noise:
-            noise_pos[i] = p + 1
+            W[W_NPOS, i] = p + 1
         if full_state:
             frac = t1[i] / duration
             if truck:
                 extra = (state[0, i], state[1, i], state[2, i], state[3, i], state[5, i], state[6, i],
                          state[7, i], state[8, i], knots1[0, i], knots1[1, i], knots1[2, i], knots1[3, i], frac)
                 for k in range(13):
-                    write_obs(obs, i, 12 + k, extra[k], obs_scale, obs_bound)
+                    _write_obs(obs, i, 12 + k, extra[k], obs_scale, obs_bound)
             else:
-                write_obs(obs, i, 12, frac, obs_scale, obs_bound)
+                _write_obs(obs, i, 12, frac, obs_scale, obs_bound)
+
+    # streaming episode metrics, on the (cleaned) info rows
+    n_w = int(C[C_M_NSEC_W])
+    n_hp = int(C[C_M_NSEC_HP])
+    size_w = 2 * n_w * n
+    o_w = int(C[C_M_OFF_SOS_W])
+    o_hp = int(C[C_M_OFF_SOS_HP])
+    accumulate_range(E, C[o_w:o_w + 6 * n_w].reshape((n_w, 6)), Z[:size_w], Z[size_w:2 * size_w],
+                     C[o_hp:o_hp + 6 * n_hp].reshape((n_hp, 6)), Z[2 * size_w:], W[r_buf:r_buf + 4],
+                     t1, info[R_XH], info[R_XHD], info[R_ACC], info[R_FACC], info[R_F], info[R_STROKE],
+                     info[R_PL], info[R_Q], C[C_M_T_WIN], C[C_M_FORCE_THR], C[C_M_STROKE_LIMIT], C[C_M_ALPHA],
+                     C[C_M_ONE_M_ALPHA], C[C_M_DT], C[C_M_SUP_DT], C[C_M_HAS_FORCE_LIMIT] != 0.0, True,
+                     C[C_M_HAS_STROKE_LIMIT] != 0.0, truck, C[C_M_HAS_SUPPLY] != 0.0, truck, lo, hi)
+
+    # the period ends: its end becomes the next one's start
+    for i in range(lo, hi):
+        for k in range(n_knots):
+            knots0[k, i] = knots1[k, i]
+        W[W_T, i] = t1[i]
+        W[W_PREV, i] = action[i]
+        W[W_FACC, i] = info[R_FACC, i]
 
 
-_finish_serial, _finish_parallel = serial_and_parallel(_finish_step)
+def _env_step(W, P, C, action, obs, info, noise, E, Z):
+    n = W.shape[1]
+    for b in prange((n + BLOCK - 1) // BLOCK):
+        lo = b * BLOCK
+        _env_block(W, P, C, action, obs, info, noise, E, Z, lo, min(n, lo + BLOCK))
 
 
-def finish_step(*args):
-    """Run :func:`_finish_step` (arguments as there), threaded for batches of ``PARALLEL_MIN_N`` or more."""
-    kernel = _finish_parallel if args[1].shape[1] >= PARALLEL_MIN_N else _finish_serial
-    kernel(*args)
+_env_step_serial, _env_step_parallel = serial_and_parallel(_env_step)
 
 
-@njit(inline="always", cache=True)
-def write_obs(obs, i, k, value, scale, bound):
-    v = value / scale[k]
-    if v != v:  # NaN -> 0; +-inf clip to the bound
-        v = 0.0
-    obs[i, k] = min(max(v, -bound), bound)
+def env_step(W, P, C, action, obs, info, noise, E, Z):
+    """One control step of all envs (arrays as in the module docstring), in place."""
+    (_env_step_parallel if W.shape[1] >= PARALLEL_MIN_N else _env_step_serial)(W, P, C, action, obs, info,
+                                                                             noise, E, Z)

@@ -15,12 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from ..dynamics.seat_only import seat_only_step
-from ..dynamics.truck import N_TRUCK_STATE, TRUCK_OUTPUT_NAMES, truck_outputs, truck_step
-from ..metrics import CausalWeighting, EpisodeMetricsAccumulator
+from ..dynamics.truck import N_TRUCK_STATE, TRUCK_OUTPUT_NAMES, truck_outputs
+from ..metrics import EpisodeMetricsAccumulator
 from ..params import RANDOMIZATION, ModelParams, pack_seat_only, pack_truck, randomization_bounds, sample_params
 from ..road import make_excitation, make_reference
-from ._shell import INFO_ROWS, finish_step
+from ..dynamics.common import stage_hermite_table
+from ..metrics.weighting import weighting_sos
+from ._shell import CONSTS, EXC_EXTERNAL, INFO_ROWS, W_X, env_step
 from .config import TaskConfig
 
 _ROW = {name: k for k, name in enumerate(INFO_ROWS)}
@@ -119,16 +120,8 @@ class SeatSimulation:
         self.base_params = base
         self.nominal_model = config.params  # what a controller may assume
         col = pack_truck(base) if self.truck else pack_seat_only(base.seat)
-        self.params = np.repeat(col[:, None], n, axis=1)
+        self.params = np.ascontiguousarray(np.repeat(col[:, None], n, axis=1))
         self.true_params: list[ModelParams] = [base] * n
-        self.state = np.zeros((N_TRUCK_STATE if self.truck else 2, n))
-        self.t = np.zeros(n)
-        self.steps = np.zeros(n, dtype=np.int64)
-        self.prev_action = np.zeros(n)
-        self.delay = np.zeros((config.action_delay, n))
-        self.knots = np.zeros((4 if self.truck else 2, n))
-        self.out = np.zeros((len(TRUCK_OUTPUT_NAMES) if self.truck else 1, n))
-        self.floor_accel = np.zeros(n)
         if self.truck:
             self.force_limit = base.hydraulic.max_force
             self.action_scale = base.hydraulic.spool_travel
@@ -136,9 +129,6 @@ class SeatSimulation:
             self.force_limit = config.max_force
             self.action_scale = config.max_force
         self.stroke_limit = base.seat.stroke_limit
-        w = config.reward_weights
-        self._weights = np.array([w.tracking, w.comfort, w.chattering, w.effort])
-        self.comfort_filter = CausalWeighting("Wk", 1.0 / self.dt, n)
         self.metrics = EpisodeMetricsAccumulator(
             n, self.dt, t_reach=config.t_reach, f_c=config.chattering_cutoff_hz,
             force_limit=self.force_limit, stroke_limit=self.stroke_limit,
@@ -146,11 +136,74 @@ class SeatSimulation:
         self._noise_std = self._noise_vector()
         self._noise_chunk = 64
         self._noise = np.zeros((self._noise_chunk, len(_MEASURED), n))
-        self._noise_pos = np.zeros(n, dtype=np.int64)
         self._rng_road: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
         self._rng_param: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
         self._rng_noise: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
+        self._build_layout()
+
+    def _build_layout(self) -> None:
+        """Allocate the per-env rows ``W`` and the constants ``C`` of the fused step (``_shell``)."""
+        cfg, n = self.config, self.n
+        n_state = N_TRUCK_STATE if self.truck else 2
+        n_knots = 4 if self.truck else 2
+        n_out = len(TRUCK_OUTPUT_NAMES) if self.truck else 1
+        sos_c = weighting_sos("Wk", 1.0 / self.dt)  # the reward's causal comfort filter
+        rows = {"k0": W_X + n_state}
+        rows["k1"] = rows["k0"] + n_knots
+        rows["out"] = rows["k1"] + n_knots
+        rows["zc"] = rows["out"] + n_out
+        rows["buf"] = rows["zc"] + 2 * sos_c.shape[0]
+        rows["delay"] = rows["buf"] + 4
+        self.W = W = np.zeros((rows["delay"] + cfg.action_delay, n))
+        # named views of W (never rebound: the compiled step updates them in place)
+        self.t, self.steps, self.prev_action, self.floor_accel, self._noise_pos = (W[k] for k in range(W_X))
+        self.state = W[W_X:W_X + n_state]
+        self.knots = W[rows["k0"]:rows["k0"] + n_knots]
+        self._knots_end = W[rows["k1"]:rows["k1"] + n_knots]
+        self.out = W[rows["out"]:rows["out"] + n_out]
+        self._comfort_state = W[rows["zc"]:rows["buf"]]
+        self.delay = W[rows["delay"]:]
+
+        spec = self.metrics.kernel_spec(stroke=True, hydraulics=self.truck)
+        self._E, self._Z = spec["E"], spec["Z"]
+        exc = self.excitation.kernel_spec()
+        b_ref, w_ref = self.reference.kernel_spec()
+        w = cfg.reward_weights
+        c = dict(
+            truck=self.truck, dt=self.dt, n_sub=self.n_sub, action_scale=self.action_scale,
+            n_delay=cfg.action_delay, exc_kind=EXC_EXTERNAL if exc is None else exc[0],
+            exc_amplitude=0.0 if exc is None else exc[1], exc_tracks=0 if exc is None else len(exc[2]),
+            exc_offset0=0.0 if exc is None else exc[2][0],
+            exc_offset1=0.0 if exc is None or len(exc[2]) < 2 else exc[2][1],
+            ref_amplitude=b_ref, ref_omega=w_ref, w_tracking=w.tracking, w_comfort=w.comfort,
+            w_chattering=w.chattering, w_effort=w.effort, force_limit=self.force_limit,
+            stroke_limit=self.stroke_limit, terminate_on_end_stop=cfg.terminate_on_end_stop,
+            n_steps=cfg.n_steps, max_cost=MAX_COST, penalty=TERMINATION_PENALTY,
+            nonphysical_displacement=NONPHYSICAL_DISPLACEMENT, use_noise=self._noise_std is not None,
+            obs_bound=OBS_BOUND, full_state=cfg.observation_mode == "full_state",
+            duration=cfg.episode_duration, nonlinear=cfg.seat_force_law == "nonlinear",
+            has_freq=exc is not None, row_k0=rows["k0"], row_k1=rows["k1"], row_out=rows["out"],
+            row_zc=rows["zc"], row_buf=rows["buf"], row_delay=rows["delay"], nsec_c=sos_c.shape[0],
+            n_obs=self.n_obs, m_t_win=spec["t_win"], m_force_thr=spec["force_thr"],
+            m_stroke_limit=spec["stroke_limit"], m_alpha=spec["alpha"], m_one_m_alpha=spec["one_m_alpha"],
+            m_dt=spec["dt"], m_sup_dt=spec["sup_dt"], m_has_force_limit=spec["has_force_limit"],
+            m_has_stroke_limit=spec["has_stroke_limit"], m_has_supply=spec["has_supply"],
+            m_nsec_w=spec["n_sections_w"], m_nsec_hp=spec["n_sections_hp"])
+        tables = {"off_sos_c": sos_c, "off_herm": stage_hermite_table(self.n_sub, self.dt),
+                  "off_obs_scale": self.obs_scale, "m_off_sos_w": spec["sos_w"], "m_off_sos_hp": spec["sos_hp"]}
+        offset = len(CONSTS)
+        for name, table in tables.items():
+            c[name] = offset
+            offset += table.size
+        missing = set(CONSTS) - set(c)
+        if missing:  # pragma: no cover - a layout bug, not a user error
+            raise RuntimeError(f"constants not set: {sorted(missing)}")
+        self.C = np.concatenate([np.array([float(c[k]) for k in CONSTS])]
+                                + [np.ascontiguousarray(t, dtype=np.float64).reshape(-1) for t in tables.values()])
+        self._external_excitation = exc is None
         self.last_obs = np.zeros((n, self.n_obs), dtype=np.float32)
+        self._info = np.zeros((len(INFO_ROWS), n))
+        self._action_one = np.zeros(1)
 
     # ------------------------------------------------------------------ seeding and reset
     def seed_env(self, i: int, seed: int | None) -> None:
@@ -182,14 +235,14 @@ class SeatSimulation:
             self.state[0, index] = cfg.initial_state[0]
             self.state[1, index] = cfg.initial_state[1]
         self.t[index] = 0.0
-        self.steps[index] = 0
+        self.steps[index] = 0.0
         self.prev_action[index] = 0.0
         self.delay[:, index] = 0.0
+        self._comfort_state[:, index] = 0.0
         mask = np.zeros(self.n, dtype=bool)
         mask[index] = True
-        self.comfort_filter.reset(mask)
         self.metrics.reset(mask)
-        self._knots_at(self.t, out=self.knots)
+        self._knots_at(self.t, out=self.knots)  # every env's start knots (times unchanged elsewhere)
         self._outputs_at_rest(index)
 
     def _outputs_at_rest(self, index: np.ndarray) -> None:
@@ -224,16 +277,12 @@ class SeatSimulation:
 
     def _refill_noise(self, i: int) -> None:
         self._noise[:, :, i] = self._rng_noise[i].standard_normal((self._noise_chunk, len(_MEASURED))) * self._noise_std
-        self._noise_pos[i] = 0
+        self._noise_pos[i] = 0.0
 
     # ------------------------------------------------------------------ stepping
     def validate_actions(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Check shape and finiteness; clip finite out-of-range values to [-1, 1]."""
         a = np.asarray(actions, dtype=np.float64)
-        if self.n == 1 and a.shape == (1,):
-            v = float(a[0])
-            if math.isfinite(v):  # fast path of the single env
-                return np.array([min(max(v, -1.0), 1.0)]), np.array([abs(v) > 1.0])
         if a.shape not in ((self.n, 1), (self.n,)) or (a.ndim == 1 and self.n != a.shape[0]):
             expected = "(1,)" if self.n == 1 else f"({self.n}, 1)"
             raise ValueError(f"action must have shape {expected}, got {np.shape(actions)}")
@@ -245,58 +294,70 @@ class SeatSimulation:
         clipped = np.abs(a) > 1.0
         return np.clip(a, -1.0, 1.0), clipped
 
-    def step(self, actions: np.ndarray):
-        """Advance every env one control period. Returns (reward, terminated, truncated, info arrays)."""
-        cfg = self.config
+    def step_one(self, action) -> tuple[list[float], bool]:
+        """:meth:`step_arrays` of a single env (N = 1): ``(info row values as floats, clipped)``.
+
+        The lean path of :class:`SeatEnv`: a ``(1,)`` ndarray action is checked without numpy
+        conversions (the same checks and clipping as :meth:`validate_actions`).
+        """
+        if type(action) is np.ndarray and action.shape == (1,):
+            v = float(action[0])
+            if math.isfinite(v):
+                a = self._action_one
+                a[0] = min(max(v, -1.0), 1.0)
+                clipped = abs(v) > 1.0
+            else:
+                a, clipped = self.validate_actions(action)  # raises, naming the value
+        else:
+            a, c = self.validate_actions(action)
+            clipped = bool(c[0])
+        if self._external_excitation:
+            self._sample_external()
+        env_step(self.W, self.params, self.C, a, self.last_obs, self._info, self._noise, self._E, self._Z)
+        if self._noise_std is not None and self._noise_pos[0] >= self._noise_chunk:
+            self._refill_noise(0)
+        return self._info[:, 0].tolist(), clipped
+
+    def _sample_external(self) -> None:
+        """Knots at the end of the period of an excitation the fused step does not evaluate."""
+        z, zd = self.excitation.sample(self.t + self.dt)
+        m = z.shape[0]
+        self._knots_end[:m] = z
+        self._knots_end[m:] = zd
+
+    def step_arrays(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Advance every env one control period; returns ``(info, clipped)``.
+
+        ``info`` (len(INFO_ROWS), N) float64 rows as :data:`seat_env.envs._shell.INFO_ROWS`
+        (the last five: reward and the 0/1 flags terminated, truncated, end_stop, nonphysical);
+        a fresh array for N > 1, a reused one for N = 1 (read it before the next step).
+        ``clipped`` (N,) bool: the action was outside [-1, 1] and was clipped. The observations
+        are in :attr:`last_obs` (reused likewise).
+        """
         a, clipped = self.validate_actions(actions)
-        if cfg.action_delay:
-            applied = self.delay[0].copy()
-            self.delay[:-1] = self.delay[1:]
-            self.delay[-1] = a
+        if self._external_excitation:
+            self._sample_external()
+        if self.n == 1:
+            info, obs = self._info, self.last_obs
         else:
-            applied = a
-        command = applied * self.action_scale
-        t1 = self.t + self.dt
-        knots0 = self.knots
-        knots1 = self._knots_at(t1, out=np.empty_like(knots0))
-        if self.truck:
-            truck_step(self.state, self.params, knots0, knots1, command, self.dt, self.n_sub, out=self.out)
-        else:
-            seat_only_step(self.state, self.params, knots0, knots1, command, self.dt, self.n_sub,
-                           nonlinear=cfg.seat_force_law == "nonlinear", out=self.out)
-        self.steps += 1
-        x_hd, xdot_hd, xddot_hd = self.reference.sample(t1)
-        a_wk = self.comfort_filter.step(self.out[0])
-        info_rows = np.empty((len(INFO_ROWS), self.n))
-        reward = np.empty(self.n)
-        terminated = np.empty(self.n, dtype=bool)
-        truncated = np.empty(self.n, dtype=bool)
-        end_stop = np.empty(self.n, dtype=bool)
-        nonphysical = np.empty(self.n, dtype=bool)
-        obs = np.empty((self.n, self.n_obs), dtype=np.float32)
-        finish_step(self.truck, self.state, self.out, knots0, knots1, self.dt, t1, self.excitation.frequency_hz(t1),
-                    a, self.prev_action, command, x_hd, xdot_hd, xddot_hd, a_wk, self._weights,
-                    self.force_limit, self.stroke_limit, cfg.terminate_on_end_stop, self.steps, cfg.n_steps,
-                    MAX_COST, TERMINATION_PENALTY, NONPHYSICAL_DISPLACEMENT,
-                    self._noise, self._noise_pos, self._noise_std is not None, self.obs_scale, OBS_BOUND,
-                    cfg.observation_mode == "full_state", cfg.episode_duration,
-                    info_rows, obs, reward, terminated, truncated, end_stop, nonphysical)
+            info = np.empty((len(INFO_ROWS), self.n))
+            obs = self.last_obs = np.empty((self.n, self.n_obs), dtype=np.float32)
+        env_step(self.W, self.params, self.C, a, obs, info, self._noise, self._E, self._Z)
         if self._noise_std is not None:
             for i in np.flatnonzero(self._noise_pos >= self._noise_chunk):
                 self._refill_noise(int(i))
-        self.knots = knots1
-        self.t = t1
-        self.prev_action = a
-        self.last_obs = obs
-        self.floor_accel = info_rows[_ROW["floor_accel"]]
-        r = {name: info_rows[k] for k, name in enumerate(INFO_ROWS)}
-        self.metrics.update(t1, r["x_h"], r["x_hd"], r["seat_accel"], r["floor_accel"], r["actuator_force"],
-                            stroke=r["stroke"], load_pressure=r["load_pressure"] if self.truck else None,
-                            load_flow=r["load_flow"] if self.truck else None)
+        return info, clipped
+
+    def step(self, actions: np.ndarray):
+        """Advance every env one control period. Returns (reward, terminated, truncated, info arrays)."""
+        info, clipped = self.step_arrays(actions)
+        if self.n == 1:
+            info = info.copy()
+        r = {name: info[k] for k, name in enumerate(INFO_ROWS[:_ROW["reward"]])}
         r["action_clipped"] = clipped
-        r["end_stop"] = end_stop
-        r["nonphysical"] = nonphysical
-        return reward, terminated, truncated, r
+        r["end_stop"] = info[_ROW["end_stop"]] != 0.0
+        r["nonphysical"] = info[_ROW["nonphysical"]] != 0.0
+        return (info[_ROW["reward"]], info[_ROW["terminated"]] != 0.0, info[_ROW["truncated"]] != 0.0, r)
 
     def observe_reset(self, index: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Observations ``(len(index), n_obs)`` and step-info entries of envs just reset.
@@ -323,7 +384,7 @@ class SeatSimulation:
         measured = np.stack([x_h, xdot_h, x_hd, xdot_hd, xddot_hd, floor_pos, floor_vel, floor_accel,
                              stroke, lp, sp, self.prev_action[idx]])
         if self._noise_std is not None:
-            measured = measured + self._noise[self._noise_pos[idx], :, idx].T
+            measured = measured + self._noise[self._noise_pos[idx].astype(np.int64), :, idx].T
             self._noise_pos[idx] += 1
             for i in idx[self._noise_pos[idx] >= self._noise_chunk]:
                 self._refill_noise(int(i))

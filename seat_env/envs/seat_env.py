@@ -9,14 +9,14 @@ import numpy as np
 from gymnasium import spaces
 
 from .config import make_config
+from ._shell import INFO_ROWS
 from .core import OBS_BOUND, SeatSimulation
 
 __all__ = ["SeatEnv", "INFO_KEYS"]
 
-#: Keys of every step's ``info`` (SI floats; see docs/environments.md).
-INFO_KEYS = ("t", "x_h", "x_hd", "tracking_error", "seat_accel", "x_s", "floor_accel", "actuator_force",
-             "load_pressure", "spool_position", "stroke", "excitation_freq_hz", "action_applied",
-             "cost_tracking", "cost_comfort", "cost_chattering", "cost_effort")
+#: Keys of every step's ``info`` (SI floats; see docs/environments.md): the first rows of
+#: ``seat_env.envs._shell.INFO_ROWS``.
+INFO_KEYS = INFO_ROWS[:17]
 _BOOL_KEYS = ("action_clipped", "end_stop", "nonphysical")
 
 
@@ -67,17 +67,23 @@ class SeatEnv(gym.Env):
         return obs, info
 
     def step(self, action):
-        reward, terminated, truncated, arrays = self.sim.step(action)
-        info: dict[str, Any] = {k: float(arrays[k][0]) for k in INFO_KEYS}
-        for k in _BOOL_KEYS:
-            info[k] = bool(arrays[k][0])
-        term = bool(terminated[0])
-        trunc = bool(truncated[0])
+        sim = self.sim
+        v, clipped = sim.step_one(action)
+        # INFO_ROWS order (seat_env.envs._shell); a dict display is the fastest way to build it
+        info: dict[str, Any] = {
+            "t": v[0], "x_h": v[1], "x_hd": v[2], "tracking_error": v[3], "seat_accel": v[4], "x_s": v[5],
+            "floor_accel": v[6], "actuator_force": v[7], "load_pressure": v[8], "spool_position": v[9],
+            "stroke": v[10], "excitation_freq_hz": v[11], "action_applied": v[12], "cost_tracking": v[13],
+            "cost_comfort": v[14], "cost_chattering": v[15], "cost_effort": v[16],
+            "action_clipped": clipped, "end_stop": v[23] != 0.0, "nonphysical": v[24] != 0.0,
+        }
+        term = v[21] != 0.0
+        trunc = v[22] != 0.0
         if term or trunc:
-            info["episode_metrics"] = self.sim.metrics.result(0)
+            info["episode_metrics"] = sim.metrics.result(0)
         if self.render_mode is not None:
-            self._trace.append((info["t"], info["tracking_error"], info["actuator_force"]))
-        return self.sim.last_obs[0].copy(), float(reward[0]), term, trunc, info
+            self._trace.append((v[0], v[3], v[7]))
+        return sim.last_obs[0].copy(), v[20], term, trunc, info
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -85,3 +91,4 @@ class SeatEnv(gym.Env):
         from .render import render_frame
 
         return render_frame(self.sim, 0, self._trace)
+

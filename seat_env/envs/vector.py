@@ -75,8 +75,8 @@ class SeatVectorEnv(VectorEnv):
     def step(self, actions):
         sim = self.sim
         reward, terminated, truncated, arrays = sim.step(actions)
-        # every array sim.step returns is fresh (allocated in that step), so none is copied
-        obs = sim.last_obs
+        # for N > 1 every array sim.step returns is fresh (allocated in that step): none is copied
+        obs = sim.last_obs if sim.n > 1 else sim.last_obs.copy()
         info: dict[str, Any] = {k: arrays[k] for k in INFO_KEYS + _BOOL_KEYS}
         done = terminated | truncated
         mode = self.metadata["autoreset_mode"]

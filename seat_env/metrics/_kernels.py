@@ -20,9 +20,12 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from numba import uint64
+
 from .._jit import serial_and_parallel
 
-__all__ = ["QUANTITIES", "sos_step", "sos_filter_into", "accumulate", "as_kernel_vec"]
+__all__ = ["QUANTITIES", "sos_step", "sos_filter_into", "sos_filter_range", "accumulate", "accumulate_range",
+           "as_kernel_vec"]
 
 #: Quantities of the accumulator state (columns of ``E``, rows of its
 #: transpose ``S``; order matters: Q_* indices below).
@@ -54,23 +57,22 @@ def _npmax(m, a):
     return m
 
 
-@numba.njit(cache=True)
-def sos_filter_into(sos, zi, x, y):
-    """One DF-II-transposed step of every env through all sections into ``y``.
+@numba.njit(cache=True, error_model="numpy")
+def sos_filter_range(sos, zf, n, x, y, lo, hi):
+    """One DF-II-transposed step of envs ``lo .. hi`` through all sections into ``y``.
 
-    ``zi``: C-contiguous (n_sections, 2, n_envs).
-
-    ``y`` may alias ``x``. Same recursion as ``scipy.signal.sosfilt``::
+    ``zf`` is the flat view of a C-contiguous (n_sections, 2, n) state. ``y`` may alias
+    ``x``. Same recursion as ``scipy.signal.sosfilt``::
 
         y = b0 x + z0;  z0 <- (b1 x - a1 y) + z1;  z1 <- b2 x - a2 y
 
-    (Flat indexing into ``zi``: row views of one array defeat LLVM's
-    vectoriser; offsets ``c * n`` into one flat view, with ``n`` the trip
-    count, are provably disjoint and do vectorise.)
+    (Flat offsets ``c * n`` into one array are provably disjoint and the unsigned env index
+    rules out numba's negative-index wraparound, so the env loop vectorises.)
     """
-    n = x.shape[0]
-    zf = zi.reshape(-1)
-    for j in range(n):
+    m = hi - lo
+    base = uint64(lo)
+    for jj in range(m):
+        j = base + uint64(jj)
         y[j] = x[j]
     for k in range(sos.shape[0]):
         b0 = sos[k, 0]
@@ -78,14 +80,25 @@ def sos_filter_into(sos, zi, x, y):
         b2 = sos[k, 2]
         a1 = sos[k, 4]
         a2 = sos[k, 5]
-        o0 = 2 * k * n
-        o1 = o0 + n
-        for j in range(n):
+        o0 = uint64(2 * k * n) + base
+        o1 = o0 + uint64(n)
+        for jj in range(m):
+            j = base + uint64(jj)
             u = y[j]
-            v = u * b0 + zf[o0 + j]
-            zf[o0 + j] = (u * b1 - v * a1) + zf[o1 + j]
-            zf[o1 + j] = u * b2 - v * a2
+            v = u * b0 + zf[o0 + uint64(jj)]
+            zf[o0 + uint64(jj)] = (u * b1 - v * a1) + zf[o1 + uint64(jj)]
+            zf[o1 + uint64(jj)] = u * b2 - v * a2
             y[j] = v
+
+
+@numba.njit(cache=True)
+def sos_filter_into(sos, zi, x, y):
+    """One DF-II-transposed step of every env (``zi``: C-contiguous (n_sections, 2, n_envs)).
+
+    :func:`sos_filter_range` over all envs; ``y`` may alias ``x``.
+    """
+    n = x.shape[0]
+    sos_filter_range(sos, zi.reshape(-1), n, x, y, 0, n)
 
 
 @numba.njit(cache=True)
@@ -96,32 +109,32 @@ def sos_step(sos, zi, x):
     return y
 
 
-def _accumulate(E, sos_w, zi_seat, zi_floor, sos_hp, zi_hp, buf,
-               t, x_h, x_hd, seat_accel, floor_accel, F, stroke, load_pressure, load_flow,
-               t_win, force_thr, stroke_limit, alpha, one_m_alpha, dt, sup_dt,
-               has_force_limit, has_stroke, has_stroke_limit, has_flow, has_supply, has_pressure):
-    """One :meth:`EpisodeMetricsAccumulator.update` step for all envs, in place.
+@numba.njit(cache=True, error_model="numpy")
+def accumulate_range(E, sos_w, zf_seat, zf_floor, sos_hp, zf_hp, buf,
+                     t, x_h, x_hd, seat_accel, floor_accel, F, stroke, load_pressure, load_flow,
+                     t_win, force_thr, stroke_limit, alpha, one_m_alpha, dt, sup_dt,
+                     has_force_limit, has_stroke, has_stroke_limit, has_flow, has_supply, has_pressure,
+                     lo, hi):
+    """One :meth:`EpisodeMetricsAccumulator.update` step for envs ``lo .. hi``, in place.
 
-    ``buf`` (4, n_envs) scratch receives the high-passed force, the
-    Wk-weighted seat and floor accelerations and the window indicator.
-    ``E`` (n_envs, n_quantities), ``buf`` (4, n_envs) and the filter states
-    (n_sections, 2, n_envs) are C-contiguous.
-    Scalars are precomputed by the caller exactly as the numpy version
-    computed them (``t_win = t_reach - WINDOW_EPS``, ``force_thr = (1 - rtol)
-    * force_limit``, ``one_m_alpha = 1 - alpha``, ``sup_dt = supply_pressure
-    * dt``). The filters vectorise over envs; the sums loop is scalar per env
-    (one env's sums are contiguous). Optional blocks run as separate loops. Batches of
-    ``PARALLEL_MIN_N`` envs or more run the env loops threaded (same operations per env).
+    ``buf`` (4, n_envs) scratch receives the high-passed force, the Wk-weighted seat and
+    floor accelerations and the window indicator. ``E`` (n_envs, n_quantities) and ``buf``
+    are C-contiguous; ``zf_*`` are the flat views of the (n_sections, 2, n_envs) filter
+    states. Scalars are precomputed by the caller exactly as the numpy version computed them
+    (``t_win = t_reach - WINDOW_EPS``, ``force_thr = (1 - rtol) * force_limit``,
+    ``one_m_alpha = 1 - alpha``, ``sup_dt = supply_pressure * dt``). The filters vectorise
+    over envs; the sums loop is scalar per env (one env's sums are contiguous). Optional
+    blocks run as separate loops.
     """
     n = t.shape[0]
     hp = buf[0]
     aws_b = buf[1]
     awf_b = buf[2]
     win = buf[3]
-    sos_filter_into(sos_hp, zi_hp, F, hp)
-    sos_filter_into(sos_w, zi_seat, seat_accel, aws_b)
-    sos_filter_into(sos_w, zi_floor, floor_accel, awf_b)
-    for j in numba.prange(n):
+    sos_filter_range(sos_hp, zf_hp, n, F, hp, lo, hi)
+    sos_filter_range(sos_w, zf_seat, n, seat_accel, aws_b, lo, hi)
+    sos_filter_range(sos_w, zf_floor, n, floor_accel, awf_b, lo, hi)
+    for j in range(lo, hi):
         w = 1.0 if t[j] >= t_win else 0.0
         win[j] = w
         E[j, Q_N_ALL] += 1.0
@@ -168,31 +181,53 @@ def _accumulate(E, sos_w, zi_seat, zi_floor, sos_hp, zi_hp, buf,
         E[j, Q_AWF2_WIN] += (awf * awf) * w
 
     if has_force_limit:
-        for j in numba.prange(n):
+        for j in range(lo, hi):
             E[j, Q_N_LIM] += (1.0 if abs(F[j]) >= force_thr else 0.0) * win[j]
 
     if has_stroke:
-        for j in numba.prange(n):
+        for j in range(lo, hi):
             a = abs(stroke[j])
             E[j, Q_SMAX] = _npmax(E[j, Q_SMAX], a)
         if has_stroke_limit:
-            for j in numba.prange(n):
+            for j in range(lo, hi):
                 b = 1.0 if abs(stroke[j]) >= stroke_limit else 0.0
                 E[j, Q_HITS] += (1.0 - E[j, Q_S_PREV_HIT]) * b
                 E[j, Q_S_PREV_HIT] = b
 
     if has_flow:
         if has_supply:
-            for j in numba.prange(n):
+            for j in range(lo, hi):
                 E[j, Q_E_SUP] += abs(load_flow[j]) * sup_dt
         if has_pressure:
-            for j in numba.prange(n):
+            for j in range(lo, hi):
                 a = load_pressure[j] * load_flow[j]
                 E[j, Q_P_HYD_WIN] += a * win[j]
                 E[j, Q_E_HYD] += a * dt
                 a = abs(a)
                 E[j, Q_E_HYD_ABS] += a * dt
                 E[j, Q_P_HYD_PK] = _npmax(E[j, Q_P_HYD_PK], a)
+
+
+
+#: Envs per block of the batched kernels (a block's working set stays in cache).
+BLOCK = 256
+
+
+def _accumulate(E, sos_w, zi_seat, zi_floor, sos_hp, zi_hp, buf,
+                t, x_h, x_hd, seat_accel, floor_accel, F, stroke, load_pressure, load_flow,
+                t_win, force_thr, stroke_limit, alpha, one_m_alpha, dt, sup_dt,
+                has_force_limit, has_stroke, has_stroke_limit, has_flow, has_supply, has_pressure):
+    """:func:`accumulate_range` over all envs, in blocks of ``BLOCK`` (``zi_*`` (n_sections, 2, n_envs))."""
+    n = t.shape[0]
+    zs = zi_seat.reshape(-1)
+    zfl = zi_floor.reshape(-1)
+    zh = zi_hp.reshape(-1)
+    for b in numba.prange((n + BLOCK - 1) // BLOCK):
+        lo = b * BLOCK
+        accumulate_range(E, sos_w, zs, zfl, sos_hp, zh, buf, t, x_h, x_hd, seat_accel, floor_accel, F,
+                         stroke, load_pressure, load_flow, t_win, force_thr, stroke_limit, alpha,
+                         one_m_alpha, dt, sup_dt, has_force_limit, has_stroke, has_stroke_limit, has_flow,
+                         has_supply, has_pressure, lo, min(n, lo + BLOCK))
 
 
 _accumulate_serial, _accumulate_parallel = serial_and_parallel(_accumulate)

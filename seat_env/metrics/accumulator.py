@@ -79,6 +79,14 @@ class EpisodeMetricsAccumulator:
         self._w_seat = CausalWeighting("Wk", self.fs, n_envs)
         self._w_floor = CausalWeighting("Wk", self.fs, n_envs)
         self._hp = CausalSOS(butter_highpass_sos(self.f_c, self.fs, CHATTER_FILTER_ORDER), n_envs)
+        # the three filter states as views of one flat array (seat Wk, floor Wk, high-pass), so a
+        # compiled caller gets them in one argument (see kernel_spec)
+        n_w, n_hp = self._w_seat.zi.shape[0], self._hp.zi.shape[0]
+        size_w = 2 * n_w * n_envs
+        self._Z = np.zeros(2 * size_w + 2 * n_hp * n_envs)
+        self._w_seat.zi = self._Z[:size_w].reshape(n_w, 2, n_envs)
+        self._w_floor.zi = self._Z[size_w:2 * size_w].reshape(n_w, 2, n_envs)
+        self._hp.zi = self._Z[2 * size_w:].reshape(n_hp, 2, n_envs)
 
         # all running sums in one array, env-major (n_envs, n_quantities) so one
         # env's sums share cache lines (a quantity-major (30, 4096) array puts
@@ -172,6 +180,27 @@ class EpisodeMetricsAccumulator:
                     self._one_m_alpha, self.dt, self._sup_dt,
                     self.force_limit is not None, has_stroke, self.stroke_limit is not None,
                     has_flow, self.supply_pressure is not None, has_pressure)
+
+    def kernel_spec(self, *, stroke: bool, hydraulics: bool) -> dict:
+        """What a compiled caller needs to run :meth:`update` itself, in place.
+
+        For :func:`seat_env.metrics._kernels.accumulate_range`: ``E`` (n_envs, n_quantities)
+        running sums, ``Z`` the flat filter states (seat Wk, floor Wk, high-pass, each
+        (n_sections, 2, n_envs)), the two coefficient arrays and the precomputed scalars.
+        ``stroke`` / ``hydraulics`` declare which optional inputs the caller will feed on every
+        step (so :meth:`results` reports them), as :meth:`update`'s keywords would.
+        """
+        self._has_stroke |= bool(stroke)
+        self._has_flow |= bool(hydraulics)
+        self._has_hyd |= bool(hydraulics)
+        return {
+            "E": self._E, "Z": self._Z, "sos_w": self._w_seat._sos, "sos_hp": self._hp._sos,
+            "n_sections_w": self._w_seat.zi.shape[0], "n_sections_hp": self._hp.zi.shape[0],
+            "t_win": self._t_win, "force_thr": self._force_thr, "stroke_limit": self._stroke_lim,
+            "alpha": self._alpha, "one_m_alpha": self._one_m_alpha, "dt": self.dt, "sup_dt": self._sup_dt,
+            "has_force_limit": self.force_limit is not None, "has_stroke_limit": self.stroke_limit is not None,
+            "has_supply": self.supply_pressure is not None,
+        }
 
     # ------------------------------------------------------------------ results
     def results(self) -> dict[str, np.ndarray]:

@@ -99,6 +99,14 @@ class Excitation:
         """No sweep drives this excitation: NaN for every time."""
         return np.full(as_time(t).shape, np.nan)
 
+    def kernel_spec(self):
+        """``None``: the environments sample this excitation through :meth:`sample`.
+
+        Excitations the environments' fused compiled step evaluates itself (the sweeps)
+        return ``(kind, amplitude, offsets)`` instead.
+        """
+        return None
+
     def resample(self, index: int, rng: np.random.Generator) -> None:
         """Deterministic excitation: nothing to draw (``index`` is still range-checked)."""
         self._check_index(index)
@@ -122,4 +130,8 @@ class Reference:
     """
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
+        raise NotImplementedError
+
+    def kernel_spec(self) -> tuple[float, float]:  # pragma: no cover
+        """``(B, ω_d)`` of ``x_hd = B sin(ω_d t)`` for compiled callers (every reference has one)."""
         raise NotImplementedError

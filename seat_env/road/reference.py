@@ -3,8 +3,28 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
+from .._numerics import sincos
 from ._base import Reference, as_time, check_finite
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def sine_reference(ti, b, w):
+    """``(x_hd, ẋ_hd, ẍ_hd)`` of ``b sin(w t)`` at ``ti`` (compiled, scalar; shared with the envs)."""
+    s, c = sincos(w * ti)
+    return b * s, b * w * c, -b * w * w * s
+
+
+@njit(cache=True, error_model="numpy")
+def _sine_reference_batch(t, b, w):
+    n = t.shape[0]
+    x = np.empty(n)
+    v = np.empty(n)
+    a = np.empty(n)
+    for i in range(n):
+        x[i], v[i], a[i] = sine_reference(t[i], b, w)
+    return x, v, a
 
 __all__ = ["SineReference", "ZeroReference"]
 
@@ -27,10 +47,11 @@ class SineReference(Reference):
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(x_hd, ẋ_hd, ẍ_hd)`` [m, m/s, m/s²], each of shape (N,)."""
-        t = as_time(t)
-        s, c = np.sin(self.omega * t), np.cos(self.omega * t)
-        b, w = self.amplitude, self.omega
-        return b * s, b * w * c, -b * w * w * s
+        return _sine_reference_batch(as_time(t), self.amplitude, self.omega)
+
+    def kernel_spec(self) -> tuple[float, float]:
+        """``(B, ω_d)`` for compiled callers."""
+        return self.amplitude, self.omega
 
     def __repr__(self) -> str:
         return f"SineReference(amplitude={self.amplitude!r}, omega={self.omega!r})"
@@ -43,6 +64,10 @@ class ZeroReference(Reference):
         """Three zero arrays of shape (N,) [m, m/s, m/s²]."""
         z = np.zeros(as_time(t).shape)
         return z, z.copy(), z.copy()
+
+    def kernel_spec(self) -> tuple[float, float]:
+        """``(0, 0)``: a zero-amplitude sine."""
+        return 0.0, 0.0
 
     def __repr__(self) -> str:
         return "ZeroReference()"

@@ -88,14 +88,39 @@ def sweep_phase(t: np.ndarray) -> np.ndarray:
     return _TWO_PI * (_F0_HZ * t + _F1_HZ * _int_abs_sin(t))
 
 
+@njit(inline="always", cache=True, error_model="numpy")
+def sweep_phase_rate(ti, literal):
+    """Phase [rad] and its rate [rad/s] of the sweep at time ``ti`` [s] (compiled, scalar).
+
+    The formulas of :func:`sweep_phase` (integrated) or ``ω(t)·t`` (literal) and their exact
+    derivatives, with the branch-free :func:`seat_env._numerics.sincos` (within 2 ulp of
+    libm) so loops over envs vectorise. Shared by :meth:`RoadSweep.sample` and the
+    environments' fused step.
+    """
+    s, c = sincos(_TWO_PI * ti)
+    omega = _TWO_PI * (_F0_HZ + _F1_HZ * abs(s))
+    if literal:
+        sgn = 0.0 if s == 0.0 else (1.0 if s > 0.0 else -1.0)
+        omega_dot = _TWO_PI * _F1_HZ * _TWO_PI * c * sgn
+        return omega * ti, omega + ti * omega_dot
+    a = abs(ti)
+    mm = math.floor(2.0 * a)
+    r = a - 0.5 * mm
+    integral = mm / math.pi + (1.0 - sincos(_TWO_PI * r)[1]) / _TWO_PI
+    if ti < 0.0:
+        integral = -integral
+    return _TWO_PI * (_F0_HZ * ti + _F1_HZ * integral), omega
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def sweep_frequency_scalar(ti):
+    """Sweep frequency ``0.1 + 9.9|sin 2πt|`` [Hz] at ``ti`` [s] (compiled, scalar)."""
+    return _F0_HZ + _F1_HZ * abs(sincos(_TWO_PI * ti)[0])
+
+
 @njit(cache=True, error_model="numpy")
 def _sweep_tracks(t, amplitude, offsets, literal):
-    """Compiled ``(z, ż)`` of shape (len(offsets), N): ``A sin(phase − offset)`` per track.
-
-    The same formulas as :func:`sweep_phase` and :func:`_phase_and_rate` in one call per step
-    (the environments sample the sweep every control period), with the branch-free
-    :func:`seat_env._numerics.sincos` (within 2 ulp of libm) so the env loop vectorises.
-    """
+    """Compiled ``(z, ż)`` of shape (len(offsets), N): ``A sin(phase − offset)`` per track."""
     n = t.shape[0]
     m = offsets.shape[0]
     z = np.empty((m, n))
@@ -103,23 +128,7 @@ def _sweep_tracks(t, amplitude, offsets, literal):
     phase = np.empty(n)
     rate = np.empty(n)
     for i in range(n):
-        ti = t[i]
-        s, c = sincos(_TWO_PI * ti)
-        omega = _TWO_PI * (_F0_HZ + _F1_HZ * abs(s))
-        if literal:
-            sgn = 0.0 if s == 0.0 else (1.0 if s > 0.0 else -1.0)
-            omega_dot = _TWO_PI * _F1_HZ * _TWO_PI * c * sgn
-            phase[i] = omega * ti
-            rate[i] = omega + ti * omega_dot
-        else:
-            a = abs(ti)
-            mm = math.floor(2.0 * a)
-            r = a - 0.5 * mm
-            integral = mm / math.pi + (1.0 - sincos(_TWO_PI * r)[1]) / _TWO_PI
-            if ti < 0.0:
-                integral = -integral
-            phase[i] = _TWO_PI * (_F0_HZ * ti + _F1_HZ * integral)
-            rate[i] = omega
+        phase[i], rate[i] = sweep_phase_rate(t[i], literal)
     for k in range(m):  # env loop innermost, so it vectorises
         off = offsets[k]
         for i in range(n):
@@ -134,7 +143,7 @@ def _sweep_frequency_hz(t):
     """Compiled :func:`sweep_frequency_hz` for the environments' (N,) time arrays."""
     f = np.empty(t.shape[0])
     for i in range(t.shape[0]):
-        f[i] = _F0_HZ + _F1_HZ * abs(sincos(_TWO_PI * t[i])[0])
+        f[i] = sweep_frequency_scalar(t[i])
     return f
 
 
@@ -168,6 +177,10 @@ class _SweepBase(Excitation):
         """
         return _sweep_frequency_hz(as_time(t))
 
+    def kernel_spec(self) -> tuple[int, float, np.ndarray]:
+        """``(kind, amplitude, offsets)`` for compiled callers: kind 1 integrated, 2 literal."""
+        return (2 if self.mode == "literal" else 1), self.amplitude, self._offsets
+
     def instantaneous_frequency_hz(self, t: np.ndarray) -> np.ndarray:
         """True instantaneous frequency of the signal, ``(dphase/dt)/2π`` [Hz]."""
         return _phase_and_rate(as_time(t), self.mode)[1] / _TWO_PI
@@ -200,10 +213,11 @@ class SprungMassSweep(_SweepBase):
 
     def __init__(self, amplitude: float = 0.3, mode: str = "integrated", n_envs: int = 1) -> None:
         super().__init__(amplitude, mode, n_envs)
+        self._offsets = _NO_OFFSET
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(x_s, ẋ_s)`` of shape (1, N) [m, m/s] at times ``t`` of shape (N,) [s]."""
-        return _sweep_tracks(as_time(t), self.amplitude, _NO_OFFSET, self.mode == "literal")
+        return _sweep_tracks(as_time(t), self.amplitude, self._offsets, self.mode == "literal")
 
 
 class RoadSweep(_SweepBase):
