@@ -8,9 +8,29 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
-__all__ = ["sincos"]
+__all__ = ["fma", "sincos"]
+
+
+@intrinsic
+def fma(typingctx, a, b, c):
+    """``a·b + c`` rounded once (LLVM's ``llvm.fma``): one instruction on CPUs with FMA, and
+    it vectorises. Used explicitly, not by letting LLVM contract (``fastmath``): contraction
+    may differ between a loop's vector body and its scalar remainder, and the kernels promise
+    that an env's result does not depend on its position in the batch.
+    """
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        f64 = ir.DoubleType()
+        fn = builder.module.declare_intrinsic("llvm.fma", [f64, f64, f64])
+        return builder.call(fn, [context.cast(builder, v, t, types.float64)
+                                 for v, t in zip(args, signature.args)])
+
+    return sig, codegen
 
 _TWO_OVER_PI = 2.0 / math.pi
 # pi/2 = _PIO2_1 + _PIO2_1T: the first 33 bits of pi/2 and the rest (fdlibm, e_rem_pio2.c);
@@ -30,15 +50,15 @@ def sincos(x):
     """``(sin x, cos x)`` without a branch or a libm call.
 
     ``x = kπ/2 + r`` with ``|r| ≤ π/4`` (Cody-Waite reduction with fdlibm's two-part π/2), the
-    fdlibm minimax kernels for sin and cos of ``r``, then the quadrant ``k mod 4`` chosen by
-    selects. Agrees with libm within 2 ulp (absolute 4.5e-16) for ``|x| < 1e6`` rad
+    fdlibm minimax kernels for sin and cos of ``r`` (Horner steps as :func:`fma`), then the
+    quadrant ``k mod 4`` chosen by selects. Agrees with libm within 2 ulp (absolute 4.5e-16) for ``|x| < 1e6`` rad
     (``tests/test_dynamics.py``); beyond that the reduction loses accuracy.
     """
-    k = math.floor(x * _TWO_OVER_PI + 0.5)
-    r = (x - k * _PIO2_1) - k * _PIO2_1T
+    k = math.floor(fma(x, _TWO_OVER_PI, 0.5))
+    r = fma(-k, _PIO2_1T, fma(-k, _PIO2_1, x))
     z = r * r
-    sp = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
-    cp = 1.0 - 0.5 * z + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    sp = fma(r * z, fma(z, fma(z, fma(z, fma(z, fma(z, _S6, _S5), _S4), _S3), _S2), _S1), r)
+    cp = fma(z * z, fma(z, fma(z, fma(z, fma(z, fma(z, _C6, _C5), _C4), _C3), _C2), _C1), fma(-0.5, z, 1.0))
     q = k - 4.0 * math.floor(k * 0.25)
     sn = sp if q == 0.0 else (cp if q == 1.0 else (-sp if q == 2.0 else -cp))
     cs = cp if q == 0.0 else (-sp if q == 1.0 else (-cp if q == 2.0 else sp))

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .._numerics import fma
+
 __all__ = ["nonlinear_force", "hermite_weights", "stage_hermite_table"]
 
 
@@ -13,9 +15,10 @@ def nonlinear_force(k1: float, k2: float, c1: float, c2: float, d: float, d_dot:
     """The chapter's spring–damper law (section 4.1, "Nonlinear force equations").
 
     ``F = k1 d + k2 d³ + c1 ḋ + c2 ḋ² sgn(ḋ)`` (N) for deflection ``d`` (m, extension
-    positive) and deflection rate ``ḋ`` (m/s). ``ḋ² sgn ḋ`` is written ``ḋ|ḋ|``.
+    positive) and deflection rate ``ḋ`` (m/s). ``ḋ² sgn ḋ`` is written ``ḋ|ḋ|``; the sums are
+    fused multiply-adds (:func:`seat_env._numerics.fma`).
     """
-    return k1 * d + k2 * d * d * d + c1 * d_dot + c2 * d_dot * abs(d_dot)
+    return fma(k1, d, fma(k2 * d * d, d, fma(c1, d_dot, c2 * d_dot * abs(d_dot))))
 
 
 def hermite_weights(s: float, dt: float) -> np.ndarray:

@@ -58,7 +58,7 @@ import numpy as np
 from numba import njit, prange, uint64
 
 from ..params import TRUCK_PARAM_NAMES
-from .._numerics import sincos
+from .._numerics import fma, sincos
 from .common import nonlinear_force, stage_hermite_table
 
 __all__ = [
@@ -171,6 +171,7 @@ def _params_of(params, i):
             1.0 / params[_MU, i], 1.0 / params[_JU, i], 1.0 / params[_MS, i], 1.0 / params[_JS, i],
             1.0 / params[_MH, i], 1.0 / params[_TAU, i])
 
+
 @njit(inline="always", cache=True, error_model="numpy")
 def _params_inv(params, i, inv, j):
     """:func:`_params_of` with the reciprocals read from ``inv[:, j]`` (computed once per step)."""
@@ -218,100 +219,151 @@ def truck_outputs(state, params, road_z, road_zdot):
 
 #: Envs per block of the step kernel: a block's states live in a local (12, BLOCK) array.
 BLOCK = 64
+#: Blocks of fewer envs than this keep each env's state in registers (no local arrays).
+_SMALL_BLOCK = 8
 
 
-# fastmath "contract" only: lets LLVM fuse multiply-adds (FMA), nothing else (no reassociation,
-# no finite-math assumptions); measured 1.2-1.4x on the vectorised loop.
+@njit(inline="always", cache=True, error_model="numpy")
+def _herm_weights(herm, sub):
+    """The 24 cubic Hermite weights of substep ``sub``: value and rate at RK4's nodes 0, 1/2, 1."""
+    return (herm[sub, 0, 0, 0], herm[sub, 0, 0, 1], herm[sub, 0, 0, 2], herm[sub, 0, 0, 3],
+            herm[sub, 0, 1, 0], herm[sub, 0, 1, 1], herm[sub, 0, 1, 2], herm[sub, 0, 1, 3],
+            herm[sub, 1, 0, 0], herm[sub, 1, 0, 1], herm[sub, 1, 0, 2], herm[sub, 1, 0, 3],
+            herm[sub, 1, 1, 0], herm[sub, 1, 1, 1], herm[sub, 1, 1, 2], herm[sub, 1, 1, 3],
+            herm[sub, 2, 0, 0], herm[sub, 2, 0, 1], herm[sub, 2, 0, 2], herm[sub, 2, 0, 3],
+            herm[sub, 2, 1, 0], herm[sub, 2, 1, 1], herm[sub, 2, 1, 2], herm[sub, 2, 1, 3])
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _rk4_substep(pp, w, y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11,
+                 a0, a1, a2, a3, b0, b1, b2, b3, u, h):
+    """One RK4 substep of ``h`` seconds of one env: the 12 new states.
+
+    ``w``: :func:`_herm_weights` of the substep; ``a*``/``b*`` the road knots
+    ``(z_L, z_R, ż_L, ż_R)`` at the start and end of the control period. The relief valve and
+    the spool stops are applied to the result.
+    """
+    zl0 = _dot4(w[0], w[1], w[2], w[3], a0, a2, b0, b2)
+    zr0 = _dot4(w[0], w[1], w[2], w[3], a1, a3, b1, b3)
+    zld0 = _dot4(w[4], w[5], w[6], w[7], a0, a2, b0, b2)
+    zrd0 = _dot4(w[4], w[5], w[6], w[7], a1, a3, b1, b3)
+    zl1 = _dot4(w[8], w[9], w[10], w[11], a0, a2, b0, b2)
+    zr1 = _dot4(w[8], w[9], w[10], w[11], a1, a3, b1, b3)
+    zld1 = _dot4(w[12], w[13], w[14], w[15], a0, a2, b0, b2)
+    zrd1 = _dot4(w[12], w[13], w[14], w[15], a1, a3, b1, b3)
+    zl2 = _dot4(w[16], w[17], w[18], w[19], a0, a2, b0, b2)
+    zr2 = _dot4(w[16], w[17], w[18], w[19], a1, a3, b1, b3)
+    zld2 = _dot4(w[20], w[21], w[22], w[23], a0, a2, b0, b2)
+    zrd2 = _dot4(w[20], w[21], w[22], w[23], a1, a3, b1, b3)
+    hh = 0.5 * h
+    c = h / 6.0
+    k = _eval(pp, y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11, zl0, zr0, zld0, zrd0, u)
+    l = _eval(pp, fma(hh, k[0], y0), fma(hh, k[1], y1), fma(hh, k[2], y2), fma(hh, k[3], y3),
+              fma(hh, k[4], y4), fma(hh, k[5], y5), fma(hh, k[6], y6), fma(hh, k[7], y7),
+              fma(hh, k[8], y8), fma(hh, k[9], y9), fma(hh, k[10], y10), fma(hh, k[11], y11),
+              zl1, zr1, zld1, zrd1, u)
+    m = _eval(pp, fma(hh, l[0], y0), fma(hh, l[1], y1), fma(hh, l[2], y2), fma(hh, l[3], y3),
+              fma(hh, l[4], y4), fma(hh, l[5], y5), fma(hh, l[6], y6), fma(hh, l[7], y7),
+              fma(hh, l[8], y8), fma(hh, l[9], y9), fma(hh, l[10], y10), fma(hh, l[11], y11),
+              zl1, zr1, zld1, zrd1, u)
+    q = _eval(pp, fma(h, m[0], y0), fma(h, m[1], y1), fma(h, m[2], y2), fma(h, m[3], y3),
+              fma(h, m[4], y4), fma(h, m[5], y5), fma(h, m[6], y6), fma(h, m[7], y7),
+              fma(h, m[8], y8), fma(h, m[9], y9), fma(h, m[10], y10), fma(h, m[11], y11),
+              zl2, zr2, zld2, zrd2, u)
+    prel = pp[_PREL]
+    xvm = pp[_XVMAX]
+    return (_rk4_sum(y0, c, k[0], l[0], m[0], q[0]), _rk4_sum(y1, c, k[1], l[1], m[1], q[1]),
+            _rk4_sum(y2, c, k[2], l[2], m[2], q[2]), _rk4_sum(y3, c, k[3], l[3], m[3], q[3]),
+            _rk4_sum(y4, c, k[4], l[4], m[4], q[4]), _rk4_sum(y5, c, k[5], l[5], m[5], q[5]),
+            _rk4_sum(y6, c, k[6], l[6], m[6], q[6]), _rk4_sum(y7, c, k[7], l[7], m[7], q[7]),
+            _rk4_sum(y8, c, k[8], l[8], m[8], q[8]), _rk4_sum(y9, c, k[9], l[9], m[9], q[9]),
+            min(max(_rk4_sum(y10, c, k[10], l[10], m[10], q[10]), -prel), prel),
+            min(max(_rk4_sum(y11, c, k[11], l[11], m[11], q[11]), -xvm), xvm))
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _dot4(w0, w1, w2, w3, x0, x1, x2, x3):
+    """``w0 x0 + w1 x1 + w2 x2 + w3 x3`` as fused multiply-adds (Hermite interpolation)."""
+    return fma(w3, x3, fma(w2, x2, fma(w1, x1, w0 * x0)))
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _rk4_sum(y, c, k1, k2, k3, k4):
+    """RK4's update ``y + c (k1 + 2 k2 + 2 k3 + k4)`` (``c = h/6``) with fused multiply-adds."""
+    return fma(c, fma(2.0, k2 + k3, k1 + k4), y)
+
+
 @njit(cache=True, error_model="numpy")
 def _step_block(state, params, road0, road1, spool_cmd, herm, n_sub, h, lo, hi, out):
     """Advance envs ``lo .. hi`` (at most ``BLOCK``) by ``n_sub`` RK4 substeps of ``h`` seconds.
 
-    Layout for the vectoriser: the env loop is innermost and straight-line (branch-free
-    ``_eval``), its indices provably non-negative (numba's negative-index wraparound would
-    otherwise block it), and every store inside it goes to the local arrays ``y``/``o``, which
-    LLVM knows alias nothing else, so no runtime alias checks are needed. The states are
-    copied in and out row by row.
+    Two layouts of the same arithmetic (so results are bit-identical either way):
+
+    * fewer than ``_SMALL_BLOCK`` envs (the single env): each env's 12 states in registers
+      through all substeps;
+    * otherwise, for the vectoriser: the substep loop outside, the env loop innermost and
+      straight-line (branch-free ``_eval``), its indices provably non-negative (numba's
+      negative-index wraparound would otherwise block it), and every store inside it to the
+      local arrays ``y``/``o``, which LLVM knows alias nothing else, so no runtime alias
+      checks are needed.
     """
     m = hi - lo
+    if m < _SMALL_BLOCK:
+        for i in range(lo, hi):
+            pp = _params_of(params, i)
+            u = spool_cmd[i]
+            a0 = road0[0, i]; a1 = road0[1, i]; a2 = road0[2, i]; a3 = road0[3, i]
+            b0 = road1[0, i]; b1 = road1[1, i]; b2 = road1[2, i]; b3 = road1[3, i]
+            y = (state[0, i], state[1, i], state[2, i], state[3, i], state[4, i], state[5, i],
+                 state[6, i], state[7, i], state[8, i], state[9, i], state[10, i], state[11, i])
+            for sub in range(n_sub):
+                y = _rk4_substep(pp, _herm_weights(herm, sub), y[0], y[1], y[2], y[3], y[4], y[5], y[6],
+                                 y[7], y[8], y[9], y[10], y[11], a0, a1, a2, a3, b0, b1, b2, b3, u, h)
+            r = _eval(pp, y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11],
+                      b0, b1, b2, b3, u)
+            for k in range(N_TRUCK_STATE):
+                state[k, i] = y[k]
+            for k in range(N_TRUCK_OUT):
+                out[k, i] = r[N_TRUCK_STATE + k]
+        return
     y = np.empty((N_TRUCK_STATE, BLOCK))
-    for k in range(N_TRUCK_STATE):
-        y[k, :m] = state[k, lo:hi]
     inv = np.empty((6, BLOCK))
+    base = uint64(lo)
     for j in range(m):
-        i = uint64(lo) + uint64(j)
+        i = base + uint64(j)
+        for k in range(N_TRUCK_STATE):
+            y[k, j] = state[k, i]
         inv[0, j] = 1.0 / params[_MU, i]
         inv[1, j] = 1.0 / params[_JU, i]
         inv[2, j] = 1.0 / params[_MS, i]
         inv[3, j] = 1.0 / params[_JS, i]
         inv[4, j] = 1.0 / params[_MH, i]
         inv[5, j] = 1.0 / params[_TAU, i]
-    hh = 0.5 * h
-    c = h / 6.0
     for sub in range(n_sub):
-        # cubic Hermite weights of the road knots at RK4's nodes 0, 1/2, 1 of this substep
-        w000 = herm[sub, 0, 0, 0]; w001 = herm[sub, 0, 0, 1]; w002 = herm[sub, 0, 0, 2]; w003 = herm[sub, 0, 0, 3]
-        w010 = herm[sub, 0, 1, 0]; w011 = herm[sub, 0, 1, 1]; w012 = herm[sub, 0, 1, 2]; w013 = herm[sub, 0, 1, 3]
-        w100 = herm[sub, 1, 0, 0]; w101 = herm[sub, 1, 0, 1]; w102 = herm[sub, 1, 0, 2]; w103 = herm[sub, 1, 0, 3]
-        w110 = herm[sub, 1, 1, 0]; w111 = herm[sub, 1, 1, 1]; w112 = herm[sub, 1, 1, 2]; w113 = herm[sub, 1, 1, 3]
-        w200 = herm[sub, 2, 0, 0]; w201 = herm[sub, 2, 0, 1]; w202 = herm[sub, 2, 0, 2]; w203 = herm[sub, 2, 0, 3]
-        w210 = herm[sub, 2, 1, 0]; w211 = herm[sub, 2, 1, 1]; w212 = herm[sub, 2, 1, 2]; w213 = herm[sub, 2, 1, 3]
+        w = _herm_weights(herm, sub)
         for j in range(m):
-            i = uint64(lo) + uint64(j)
-            y0 = y[0, j]; y1 = y[1, j]; y2 = y[2, j]; y3 = y[3, j]; y4 = y[4, j]; y5 = y[5, j]
-            y6 = y[6, j]; y7 = y[7, j]; y8 = y[8, j]; y9 = y[9, j]; y10 = y[10, j]; y11 = y[11, j]
-            u = spool_cmd[i]
-            a0 = road0[0, i]; a1 = road0[1, i]; a2 = road0[2, i]; a3 = road0[3, i]
-            b0 = road1[0, i]; b1 = road1[1, i]; b2 = road1[2, i]; b3 = road1[3, i]
-            pp = _params_inv(params, i, inv, j)
-            zl0 = w000 * a0 + w001 * a2 + w002 * b0 + w003 * b2
-            zr0 = w000 * a1 + w001 * a3 + w002 * b1 + w003 * b3
-            zld0 = w010 * a0 + w011 * a2 + w012 * b0 + w013 * b2
-            zrd0 = w010 * a1 + w011 * a3 + w012 * b1 + w013 * b3
-            zl1 = w100 * a0 + w101 * a2 + w102 * b0 + w103 * b2
-            zr1 = w100 * a1 + w101 * a3 + w102 * b1 + w103 * b3
-            zld1 = w110 * a0 + w111 * a2 + w112 * b0 + w113 * b2
-            zrd1 = w110 * a1 + w111 * a3 + w112 * b1 + w113 * b3
-            zl2 = w200 * a0 + w201 * a2 + w202 * b0 + w203 * b2
-            zr2 = w200 * a1 + w201 * a3 + w202 * b1 + w203 * b3
-            zld2 = w210 * a0 + w211 * a2 + w212 * b0 + w213 * b2
-            zrd2 = w210 * a1 + w211 * a3 + w212 * b1 + w213 * b3
-            k = _eval(pp, y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11, zl0, zr0, zld0, zrd0, u)
-            l = _eval(pp, y0 + hh * k[0], y1 + hh * k[1], y2 + hh * k[2], y3 + hh * k[3], y4 + hh * k[4],
-                      y5 + hh * k[5], y6 + hh * k[6], y7 + hh * k[7], y8 + hh * k[8], y9 + hh * k[9],
-                      y10 + hh * k[10], y11 + hh * k[11], zl1, zr1, zld1, zrd1, u)
-            mm = _eval(pp, y0 + hh * l[0], y1 + hh * l[1], y2 + hh * l[2], y3 + hh * l[3], y4 + hh * l[4],
-                       y5 + hh * l[5], y6 + hh * l[6], y7 + hh * l[7], y8 + hh * l[8], y9 + hh * l[9],
-                       y10 + hh * l[10], y11 + hh * l[11], zl1, zr1, zld1, zrd1, u)
-            q = _eval(pp, y0 + h * mm[0], y1 + h * mm[1], y2 + h * mm[2], y3 + h * mm[3], y4 + h * mm[4],
-                      y5 + h * mm[5], y6 + h * mm[6], y7 + h * mm[7], y8 + h * mm[8], y9 + h * mm[9],
-                      y10 + h * mm[10], y11 + h * mm[11], zl2, zr2, zld2, zrd2, u)
-            y[0, j] = y0 + c * (k[0] + 2 * l[0] + 2 * mm[0] + q[0])
-            y[1, j] = y1 + c * (k[1] + 2 * l[1] + 2 * mm[1] + q[1])
-            y[2, j] = y2 + c * (k[2] + 2 * l[2] + 2 * mm[2] + q[2])
-            y[3, j] = y3 + c * (k[3] + 2 * l[3] + 2 * mm[3] + q[3])
-            y[4, j] = y4 + c * (k[4] + 2 * l[4] + 2 * mm[4] + q[4])
-            y[5, j] = y5 + c * (k[5] + 2 * l[5] + 2 * mm[5] + q[5])
-            y[6, j] = y6 + c * (k[6] + 2 * l[6] + 2 * mm[6] + q[6])
-            y[7, j] = y7 + c * (k[7] + 2 * l[7] + 2 * mm[7] + q[7])
-            y[8, j] = y8 + c * (k[8] + 2 * l[8] + 2 * mm[8] + q[8])
-            y[9, j] = y9 + c * (k[9] + 2 * l[9] + 2 * mm[9] + q[9])
-            # relief valve and spool stops after each substep
-            prel = pp[_PREL]
-            xvm = pp[_XVMAX]
-            y[10, j] = min(max(y10 + c * (k[10] + 2 * l[10] + 2 * mm[10] + q[10]), -prel), prel)
-            y[11, j] = min(max(y11 + c * (k[11] + 2 * l[11] + 2 * mm[11] + q[11]), -xvm), xvm)
+            i = base + uint64(j)
+            yn = _rk4_substep(_params_inv(params, i, inv, j), w, y[0, j], y[1, j], y[2, j], y[3, j], y[4, j],
+                              y[5, j], y[6, j], y[7, j], y[8, j], y[9, j], y[10, j], y[11, j],
+                              road0[0, i], road0[1, i], road0[2, i], road0[3, i],
+                              road1[0, i], road1[1, i], road1[2, i], road1[3, i], spool_cmd[i], h)
+            y[0, j] = yn[0]; y[1, j] = yn[1]; y[2, j] = yn[2]; y[3, j] = yn[3]; y[4, j] = yn[4]
+            y[5, j] = yn[5]; y[6, j] = yn[6]; y[7, j] = yn[7]; y[8, j] = yn[8]; y[9, j] = yn[9]
+            y[10, j] = yn[10]; y[11, j] = yn[11]
     o = np.empty((N_TRUCK_OUT, BLOCK))
     for j in range(m):
-        i = uint64(lo) + uint64(j)
+        i = base + uint64(j)
         r = _eval(_params_inv(params, i, inv, j), y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j], y[6, j],
                   y[7, j], y[8, j], y[9, j], y[10, j], y[11, j], road1[0, i], road1[1, i], road1[2, i],
                   road1[3, i], spool_cmd[i])
         for kk in range(N_TRUCK_OUT):
             o[kk, j] = r[N_TRUCK_STATE + kk]
-    for k in range(N_TRUCK_STATE):
-        state[k, lo:hi] = y[k, :m]
-    for k in range(N_TRUCK_OUT):
-        out[k, lo:hi] = o[k, :m]
+    for j in range(m):
+        i = base + uint64(j)
+        for k in range(N_TRUCK_STATE):
+            state[k, i] = y[k, j]
+        for k in range(N_TRUCK_OUT):
+            out[k, i] = o[k, j]
 
 
 def _make_step(variant: str):

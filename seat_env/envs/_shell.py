@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import njit, prange, uint64
 
 from .._jit import serial_and_parallel
 from .._numerics import sincos
@@ -118,7 +118,7 @@ def _env_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
     cmd = info[R_CMD]
     t1 = info[R_T]
 
-    # action delay line, command, end-of-period time and (sweeps) excitation knots
+    # action delay line, command and end-of-period time
     for i in range(lo, hi):
         a = action[i]
         if n_delay > 0:
@@ -129,14 +129,28 @@ def _env_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
         else:
             applied = a
         cmd[i] = applied * scale
-        ti = W[W_T, i] + dt
-        t1[i] = ti
-        if exc_kind != EXC_EXTERNAL:
-            phase, rate = sweep_phase_rate(ti, literal)
-            for k in range(tracks):
-                sp, cp = sincos(phase - (C[C_EXC_OFF0] if k == 0 else C[C_EXC_OFF1]))
-                knots1[k, i] = amp * sp
-                knots1[tracks + k, i] = amp * cp * rate
+        t1[i] = W[W_T, i] + dt
+
+    # sweep excitation knots at the end of the period; the metrics scratch rows (W[r_buf:]) hold
+    # the phase and its rate until the metrics overwrite them. Branch-free loops with unsigned
+    # indices, so they vectorise.
+    base = uint64(lo)
+    m = hi - lo
+    if exc_kind != EXC_EXTERNAL:
+        phase = W[r_buf]
+        rate = W[r_buf + 1]
+        for j in range(m):
+            i = base + uint64(j)
+            phase[i], rate[i] = sweep_phase_rate(t1[i], literal)
+        for k in range(tracks):
+            off = C[C_EXC_OFF0] if k == 0 else C[C_EXC_OFF1]
+            z = knots1[k]
+            z_dot = knots1[tracks + k]
+            for j in range(m):
+                i = base + uint64(j)
+                sp, cp = sincos(phase[i] - off)
+                z[i] = amp * sp
+                z_dot[i] = amp * cp * rate[i]
 
     # the physics kernel (the one truck_step / seat_only_step run)
     if truck:
@@ -147,6 +161,24 @@ def _env_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
     # reward's causal Wk comfort filter on the seat acceleration (into the cost_comfort row)
     a_wk = info[R_CC]
     sos_filter_range(sos_c, W[r_zc:r_zc + 2 * nsec_c].reshape(-1), n, out[0], a_wk, lo, hi)
+
+    # reference x_hd (into its info row; rate and acceleration into scratch rows) and the
+    # sweep frequency, in vectorisable loops
+    ref_b, ref_w = C[C_REF_AMP], C[C_REF_OMEGA]
+    ref_x = info[R_XHD]
+    ref_v = W[r_buf + 2]
+    ref_a = W[r_buf + 3]
+    for j in range(m):
+        i = base + uint64(j)
+        ref_x[i], ref_v[i], ref_a[i] = sine_reference(t1[i], ref_b, ref_w)
+    freq = info[R_FREQ]
+    if C[C_HAS_FREQ] != 0.0:
+        for j in range(m):
+            i = base + uint64(j)
+            freq[i] = sweep_frequency_scalar(t1[i])
+    else:
+        for j in range(m):
+            freq[base + uint64(j)] = 0.0
 
     w_t, w_c, w_ch, w_e = C[C_W_TRACK], C[C_W_COMFORT], C[C_W_CHATTER], C[C_W_EFFORT]
     force_limit = C[C_FORCE_LIMIT]
@@ -160,8 +192,6 @@ def _env_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
     obs_bound = C[C_OBS_BOUND]
     full_state = C[C_FULL_STATE] != 0.0
     duration = C[C_DURATION]
-    has_freq = C[C_HAS_FREQ] != 0.0
-    ref_b, ref_w = C[C_REF_AMP], C[C_REF_OMEGA]
     for i in range(lo, hi):
         W[W_STEPS, i] += 1.0
         bad = False
@@ -195,7 +225,9 @@ def _env_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
             load_flow = 0.0
             p_l = 0.0
             x_v = 0.0
-        x_hd, xdot_hd, xddot_hd = sine_reference(t1[i], ref_b, ref_w)
+        x_hd = ref_x[i]
+        xdot_hd = ref_v[i]
+        xddot_hd = ref_a[i]
         stroke = x_h - floor_pos
         err = x_h - x_hd
         da = action[i] - W[W_PREV, i]
@@ -218,7 +250,6 @@ def _env_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
         info[R_STOP, i] = 1.0 if stop else 0.0
         info[R_NONPHYS, i] = 1.0 if nonphys else 0.0
         info[R_XH, i] = x_h
-        info[R_XHD, i] = x_hd
         info[R_ERR, i] = err
         info[R_ACC, i] = seat_acc
         info[R_XS, i] = floor_pos
@@ -227,7 +258,6 @@ def _env_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
         info[R_PL, i] = p_l
         info[R_XV, i] = x_v
         info[R_STROKE, i] = stroke
-        info[R_FREQ, i] = sweep_frequency_scalar(t1[i]) if has_freq else 0.0
         info[R_CT, i] = ct
         info[R_CC, i] = cc
         info[R_CCH, i] = cch
