@@ -257,40 +257,41 @@ def _rk4_substep(pp, w, y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11,
     zrd2 = _dot4(w[20], w[21], w[22], w[23], a1, a3, b1, b3)
     hh = 0.5 * h
     c = h / 6.0
+    # the stage sum k1 + 2 k2 + 2 k3 + k4 accumulates as the stages come, so only one stage's
+    # derivatives are live at a time (fewer register spills in the vectorised loop)
     k = _eval(pp, y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11, zl0, zr0, zld0, zrd0, u)
-    l = _eval(pp, fma(hh, k[0], y0), fma(hh, k[1], y1), fma(hh, k[2], y2), fma(hh, k[3], y3),
+    s = (k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7], k[8], k[9], k[10], k[11])
+    k = _eval(pp, fma(hh, k[0], y0), fma(hh, k[1], y1), fma(hh, k[2], y2), fma(hh, k[3], y3),
               fma(hh, k[4], y4), fma(hh, k[5], y5), fma(hh, k[6], y6), fma(hh, k[7], y7),
               fma(hh, k[8], y8), fma(hh, k[9], y9), fma(hh, k[10], y10), fma(hh, k[11], y11),
               zl1, zr1, zld1, zrd1, u)
-    m = _eval(pp, fma(hh, l[0], y0), fma(hh, l[1], y1), fma(hh, l[2], y2), fma(hh, l[3], y3),
-              fma(hh, l[4], y4), fma(hh, l[5], y5), fma(hh, l[6], y6), fma(hh, l[7], y7),
-              fma(hh, l[8], y8), fma(hh, l[9], y9), fma(hh, l[10], y10), fma(hh, l[11], y11),
+    s = (fma(2.0, k[0], s[0]), fma(2.0, k[1], s[1]), fma(2.0, k[2], s[2]), fma(2.0, k[3], s[3]),
+         fma(2.0, k[4], s[4]), fma(2.0, k[5], s[5]), fma(2.0, k[6], s[6]), fma(2.0, k[7], s[7]),
+         fma(2.0, k[8], s[8]), fma(2.0, k[9], s[9]), fma(2.0, k[10], s[10]), fma(2.0, k[11], s[11]))
+    k = _eval(pp, fma(hh, k[0], y0), fma(hh, k[1], y1), fma(hh, k[2], y2), fma(hh, k[3], y3),
+              fma(hh, k[4], y4), fma(hh, k[5], y5), fma(hh, k[6], y6), fma(hh, k[7], y7),
+              fma(hh, k[8], y8), fma(hh, k[9], y9), fma(hh, k[10], y10), fma(hh, k[11], y11),
               zl1, zr1, zld1, zrd1, u)
-    q = _eval(pp, fma(h, m[0], y0), fma(h, m[1], y1), fma(h, m[2], y2), fma(h, m[3], y3),
-              fma(h, m[4], y4), fma(h, m[5], y5), fma(h, m[6], y6), fma(h, m[7], y7),
-              fma(h, m[8], y8), fma(h, m[9], y9), fma(h, m[10], y10), fma(h, m[11], y11),
+    s = (fma(2.0, k[0], s[0]), fma(2.0, k[1], s[1]), fma(2.0, k[2], s[2]), fma(2.0, k[3], s[3]),
+         fma(2.0, k[4], s[4]), fma(2.0, k[5], s[5]), fma(2.0, k[6], s[6]), fma(2.0, k[7], s[7]),
+         fma(2.0, k[8], s[8]), fma(2.0, k[9], s[9]), fma(2.0, k[10], s[10]), fma(2.0, k[11], s[11]))
+    k = _eval(pp, fma(h, k[0], y0), fma(h, k[1], y1), fma(h, k[2], y2), fma(h, k[3], y3),
+              fma(h, k[4], y4), fma(h, k[5], y5), fma(h, k[6], y6), fma(h, k[7], y7),
+              fma(h, k[8], y8), fma(h, k[9], y9), fma(h, k[10], y10), fma(h, k[11], y11),
               zl2, zr2, zld2, zrd2, u)
     prel = pp[_PREL]
     xvm = pp[_XVMAX]
-    return (_rk4_sum(y0, c, k[0], l[0], m[0], q[0]), _rk4_sum(y1, c, k[1], l[1], m[1], q[1]),
-            _rk4_sum(y2, c, k[2], l[2], m[2], q[2]), _rk4_sum(y3, c, k[3], l[3], m[3], q[3]),
-            _rk4_sum(y4, c, k[4], l[4], m[4], q[4]), _rk4_sum(y5, c, k[5], l[5], m[5], q[5]),
-            _rk4_sum(y6, c, k[6], l[6], m[6], q[6]), _rk4_sum(y7, c, k[7], l[7], m[7], q[7]),
-            _rk4_sum(y8, c, k[8], l[8], m[8], q[8]), _rk4_sum(y9, c, k[9], l[9], m[9], q[9]),
-            min(max(_rk4_sum(y10, c, k[10], l[10], m[10], q[10]), -prel), prel),
-            min(max(_rk4_sum(y11, c, k[11], l[11], m[11], q[11]), -xvm), xvm))
+    return (fma(c, s[0] + k[0], y0), fma(c, s[1] + k[1], y1), fma(c, s[2] + k[2], y2),
+            fma(c, s[3] + k[3], y3), fma(c, s[4] + k[4], y4), fma(c, s[5] + k[5], y5),
+            fma(c, s[6] + k[6], y6), fma(c, s[7] + k[7], y7), fma(c, s[8] + k[8], y8),
+            fma(c, s[9] + k[9], y9), min(max(fma(c, s[10] + k[10], y10), -prel), prel),
+            min(max(fma(c, s[11] + k[11], y11), -xvm), xvm))
 
 
 @njit(inline="always", cache=True, error_model="numpy")
 def _dot4(w0, w1, w2, w3, x0, x1, x2, x3):
     """``w0 x0 + w1 x1 + w2 x2 + w3 x3`` as fused multiply-adds (Hermite interpolation)."""
     return fma(w3, x3, fma(w2, x2, fma(w1, x1, w0 * x0)))
-
-
-@njit(inline="always", cache=True, error_model="numpy")
-def _rk4_sum(y, c, k1, k2, k3, k4):
-    """RK4's update ``y + c (k1 + 2 k2 + 2 k3 + k4)`` (``c = h/6``) with fused multiply-adds."""
-    return fma(c, fma(2.0, k2 + k3, k1 + k4), y)
 
 
 @njit(cache=True, error_model="numpy")
