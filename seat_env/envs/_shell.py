@@ -23,10 +23,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange, uint64
 
 from .._jit import serial_and_parallel
-from .._numerics import sincos
+from .._numerics import fma, sincos
 from ..dynamics.seat_only import _seat_block
 from ..dynamics.truck import BLOCK, _step_block
 from ..metrics._kernels import accumulate_range, sos_filter_range
@@ -82,6 +83,120 @@ def _write_obs(obs, i, k, value, scale, bound):
     if v != v:  # NaN -> 0; +-inf clip to the bound
         v = 0.0
     obs[i, k] = min(max(v, -bound), bound)
+
+
+#: Cap of the per-step cost in the reward ``exp(-min(c, MAX_COST))`` ≥ 1.8e-35: without it
+#: ``exp(-c)`` underflows to 0 for errors above ~0.27 m (and float32 rewards below ~1e-38).
+MAX_COST = 80.0
+#: e^(-n/2), n = 0 .. 2 MAX_COST: the table of :func:`_exp_neg`.
+_EXP_NEG_HALF = np.exp(-0.5 * np.arange(2 * MAX_COST + 1))
+_INV_FACT = tuple(1.0 / math.factorial(j) for j in range(16))
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _exp_neg(c):
+    """``exp(-c)`` for ``0 ≤ c ≤ MAX_COST`` without a libm call, so the reward loop vectorises.
+
+    ``c = n/2 + f`` with ``0 ≤ f < 1/2``: ``e^(-n/2)`` from a table times the degree-15 Taylor
+    polynomial of ``e^(-f)`` (truncation ``0.5^16/16! < 1e-18``, below half an ulp); within
+    2 ulp of libm.
+    """
+    n = math.floor(2.0 * c)
+    f = -(c - 0.5 * n)
+    p = _INV_FACT[15]
+    p = fma(p, f, _INV_FACT[14])
+    p = fma(p, f, _INV_FACT[13])
+    p = fma(p, f, _INV_FACT[12])
+    p = fma(p, f, _INV_FACT[11])
+    p = fma(p, f, _INV_FACT[10])
+    p = fma(p, f, _INV_FACT[9])
+    p = fma(p, f, _INV_FACT[8])
+    p = fma(p, f, _INV_FACT[7])
+    p = fma(p, f, _INV_FACT[6])
+    p = fma(p, f, _INV_FACT[5])
+    p = fma(p, f, _INV_FACT[4])
+    p = fma(p, f, _INV_FACT[3])
+    p = fma(p, f, _INV_FACT[2])
+    p = fma(p, f, 1.0)
+    p = fma(p, f, 1.0)
+    return _EXP_NEG_HALF[int(n)] * p
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _finish_env(truck, i, W, C, state, out, knots0, knots1, cmd, t1, action, info, ref_v, ref_a, a_wk, dt):
+    """Reward, termination and the info rows of env ``i`` after its physics step (branch-free)."""
+    W[W_STEPS, i] += 1.0
+    if truck:
+        # non-short-circuit "|" keeps the body branch-free
+        bad = ((not math.isfinite(state[0, i])) | (not math.isfinite(state[1, i]))
+               | (not math.isfinite(state[2, i])) | (not math.isfinite(state[3, i]))
+               | (not math.isfinite(state[4, i])) | (not math.isfinite(state[5, i]))
+               | (not math.isfinite(state[6, i])) | (not math.isfinite(state[7, i]))
+               | (not math.isfinite(state[8, i])) | (not math.isfinite(state[9, i]))
+               | (not math.isfinite(state[10, i])) | (not math.isfinite(state[11, i])))
+        big = max(max(max(abs(state[0, i]), abs(state[1, i])), max(abs(state[2, i]), abs(state[3, i]))),
+                  abs(state[4, i]))
+        x_h = state[4, i]
+        xdot_h = state[9, i]
+        seat_acc = out[0, i]
+        floor_pos = out[1, i]
+        floor_vel = out[2, i]
+        floor_acc = out[3, i]
+        force = out[4, i]
+        load_flow = out[5, i]
+        p_l = state[10, i]
+        x_v = state[11, i]
+    else:
+        bad = (not math.isfinite(state[0, i])) | (not math.isfinite(state[1, i]))
+        big = abs(state[0, i])
+        x_h = state[0, i]
+        xdot_h = state[1, i]
+        seat_acc = out[0, i]
+        floor_pos = knots1[0, i]
+        floor_vel = knots1[1, i]
+        floor_acc = (knots1[1, i] - knots0[1, i]) / dt
+        force = cmd[i]
+        load_flow = 0.0
+        p_l = 0.0
+        x_v = 0.0
+    x_hd = info[R_XHD, i]
+    stroke = x_h - floor_pos
+    err = x_h - x_hd
+    da = action[i] - W[W_PREV, i]
+    e = err / 0.01
+    ct = C[C_W_TRACK] * (e * e)
+    aw = a_wk[i]
+    cc = C[C_W_COMFORT] * (aw * aw)
+    cch = C[C_W_CHATTER] * da * da
+    fr = force / C[C_FORCE_LIMIT]
+    ce = C[C_W_EFFORT] * (fr * fr)
+    cost = ct + cc + cch + ce
+    max_cost = C[C_MAX_COST]
+    cost = cost if cost <= max_cost else max_cost  # also catches NaN
+    nonphys = bad | (big > C[C_NONPHYS])
+    stop = abs(stroke) > C[C_STROKE_LIMIT]
+    term = nonphys | (stop & (C[C_TERM_END_STOP] != 0.0))
+    info[R_REWARD, i] = C[C_PENALTY] if term else _exp_neg(cost)
+    info[R_TERM, i] = 1.0 if term else 0.0
+    info[R_TRUNC, i] = 1.0 if ((W[W_STEPS, i] >= C[C_NSTEPS]) & (not term)) else 0.0
+    info[R_STOP, i] = 1.0 if stop else 0.0
+    info[R_NONPHYS, i] = 1.0 if nonphys else 0.0
+    info[R_XH, i] = x_h
+    info[R_ERR, i] = err
+    info[R_ACC, i] = seat_acc
+    info[R_XS, i] = floor_pos
+    info[R_FACC, i] = floor_acc
+    info[R_F, i] = force
+    info[R_PL, i] = p_l
+    info[R_XV, i] = x_v
+    info[R_STROKE, i] = stroke
+    info[R_CT, i] = ct
+    info[R_CC, i] = cc
+    info[R_CCH, i] = cch
+    info[R_CE, i] = ce
+    info[R_Q, i] = load_flow
+    info[R_VH, i] = xdot_h
+    info[R_VF, i] = floor_vel
 
 
 @njit(cache=True, error_model="numpy")
@@ -180,92 +295,16 @@ def _env_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
         for j in range(m):
             freq[base + uint64(j)] = 0.0
 
-    w_t, w_c, w_ch, w_e = C[C_W_TRACK], C[C_W_COMFORT], C[C_W_CHATTER], C[C_W_EFFORT]
-    force_limit = C[C_FORCE_LIMIT]
-    stroke_limit = C[C_STROKE_LIMIT]
-    terminate_on_end_stop = C[C_TERM_END_STOP] != 0.0
-    n_steps = C[C_NSTEPS]
-    max_cost = C[C_MAX_COST]
-    penalty = C[C_PENALTY]
-    nonphysical_displacement = C[C_NONPHYS]
-    use_noise = C[C_USE_NOISE] != 0.0
-    obs_bound = C[C_OBS_BOUND]
-    full_state = C[C_FULL_STATE] != 0.0
-    duration = C[C_DURATION]
+    if truck:
+        for j in range(m):
+            _finish_env(True, base + uint64(j), W, C, state, out, knots0, knots1, cmd, t1, action, info,
+                        ref_v, ref_a, a_wk, dt)
+    else:
+        for j in range(m):
+            _finish_env(False, base + uint64(j), W, C, state, out, knots0, knots1, cmd, t1, action, info,
+                        ref_v, ref_a, a_wk, dt)
     for i in range(lo, hi):
-        W[W_STEPS, i] += 1.0
-        bad = False
-        if truck:
-            for k in range(12):
-                if not math.isfinite(state[k, i]):
-                    bad = True
-            big = 0.0
-            for k in range(5):
-                big = max(big, abs(state[k, i]))
-            x_h = state[4, i]
-            xdot_h = state[9, i]
-            seat_acc = out[0, i]
-            floor_pos = out[1, i]
-            floor_vel = out[2, i]
-            floor_acc = out[3, i]
-            force = out[4, i]
-            load_flow = out[5, i]
-            p_l = state[10, i]
-            x_v = state[11, i]
-        else:
-            bad = not (math.isfinite(state[0, i]) and math.isfinite(state[1, i]))
-            big = abs(state[0, i])
-            x_h = state[0, i]
-            xdot_h = state[1, i]
-            seat_acc = out[0, i]
-            floor_pos = knots1[0, i]
-            floor_vel = knots1[1, i]
-            floor_acc = (knots1[1, i] - knots0[1, i]) / dt
-            force = cmd[i]
-            load_flow = 0.0
-            p_l = 0.0
-            x_v = 0.0
-        x_hd = ref_x[i]
-        xdot_hd = ref_v[i]
-        xddot_hd = ref_a[i]
-        stroke = x_h - floor_pos
-        err = x_h - x_hd
-        da = action[i] - W[W_PREV, i]
-        ct = w_t * (err / 0.01) ** 2
-        cc = w_c * a_wk[i] ** 2
-        cch = w_ch * da * da
-        ce = w_e * (force / force_limit) ** 2
-        cost = ct + cc + cch + ce
-        if not (cost <= max_cost):  # also catches NaN
-            cost = max_cost
-        r = math.exp(-cost)
-        nonphys = bad or big > nonphysical_displacement
-        stop = abs(stroke) > stroke_limit
-        term = nonphys or (stop and terminate_on_end_stop)
-        if term:
-            r = penalty
-        info[R_REWARD, i] = r
-        info[R_TERM, i] = 1.0 if term else 0.0
-        info[R_TRUNC, i] = 1.0 if (W[W_STEPS, i] >= n_steps and not term) else 0.0
-        info[R_STOP, i] = 1.0 if stop else 0.0
-        info[R_NONPHYS, i] = 1.0 if nonphys else 0.0
-        info[R_XH, i] = x_h
-        info[R_ERR, i] = err
-        info[R_ACC, i] = seat_acc
-        info[R_XS, i] = floor_pos
-        info[R_FACC, i] = floor_acc
-        info[R_F, i] = force
-        info[R_PL, i] = p_l
-        info[R_XV, i] = x_v
-        info[R_STROKE, i] = stroke
-        info[R_CT, i] = ct
-        info[R_CC, i] = cc
-        info[R_CCH, i] = cch
-        info[R_CE, i] = ce
-        info[R_Q, i] = load_flow
-        info[R_VH, i] = xdot_h
-        info[R_VF, i] = floor_vel
-        if nonphys:  # the episode ends here: keep the outputs and the state finite
+        if info[R_NONPHYS, i] != 0.0:  # the episode ends here: keep the outputs and the state finite
             for k in range(len(INFO_ROWS)):
                 if not math.isfinite(info[k, i]):
                     info[k, i] = 0.0
@@ -273,11 +312,17 @@ def _env_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
                 if not math.isfinite(state[k, i]):
                     state[k, i] = 0.0
 
-        m = (x_h, xdot_h, x_hd, xdot_hd, xddot_hd, floor_pos, floor_vel, floor_acc,
-             stroke, p_l, x_v, action[i])
+    # observations (row-major (N, n_obs) float32)
+    use_noise = C[C_USE_NOISE] != 0.0
+    obs_bound = C[C_OBS_BOUND]
+    full_state = C[C_FULL_STATE] != 0.0
+    duration = C[C_DURATION]
+    for i in range(lo, hi):
+        m12 = (info[R_XH, i], info[R_VH, i], info[R_XHD, i], ref_v[i], ref_a[i], info[R_XS, i], info[R_VF, i],
+               info[R_FACC, i], info[R_STROKE, i], info[R_PL, i], info[R_XV, i], action[i])
         p = int(W[W_NPOS, i])
         for k in range(12):
-            v = m[k]
+            v = m12[k]
             if use_noise:
                 v += noise[p, k, i]
             _write_obs(obs, i, k, v, obs_scale, obs_bound)

@@ -21,7 +21,7 @@ from ..params import RANDOMIZATION, ModelParams, pack_seat_only, pack_truck, ran
 from ..road import make_excitation, make_reference
 from ..dynamics.common import stage_hermite_table
 from ..metrics.weighting import weighting_sos
-from ._shell import CONSTS, EXC_EXTERNAL, INFO_ROWS, W_X, env_step
+from ._shell import CONSTS, EXC_EXTERNAL, INFO_ROWS, MAX_COST, W_X, env_step
 from .config import TaskConfig
 
 _ROW = {name: k for k, name in enumerate(INFO_ROWS)}
@@ -31,9 +31,6 @@ __all__ = ["SeatSimulation", "TERMINATION_PENALTY", "observation_table", "DEFAUL
 #: Reward of the step on which an episode terminates early (all other rewards lie in (0, 1],
 #: so ending early never pays).
 TERMINATION_PENALTY = -1.0
-#: Cap of the per-step cost in the reward ``exp(-min(c, MAX_COST))`` ≥ 1.8e-35: without it
-#: ``exp(-c)`` underflows to 0 for errors above ~0.27 m (and float32 rewards below ~1e-38).
-MAX_COST = 80.0
 #: RK4 substeps per 1 ms period, from ``seat_env.dynamics.stiffness.substep_analysis`` (truck)
 #: and the seat-only model's slow poles (|λ| < 20 1/s): see docs/model.md.
 DEFAULT_SUBSTEPS = {"truck": 4, "seat_only": 1}
