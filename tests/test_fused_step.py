@@ -1,0 +1,132 @@
+"""The environments' fused compiled step against the pieces it fuses, run one by one.
+
+The fused step (``seat_env.envs._shell``) evaluates the sweep, the physics kernel, the
+reference, the comfort filter, the reward and the streaming metrics in one call. Here each
+piece runs through its own public API instead (``excitation.sample``, ``truck_step`` /
+``seat_only_step``, ``reference.sample``, ``CausalWeighting``, ``episode_metrics`` on the
+recorded trace) and the results must agree: bit for bit where the same arithmetic runs, to
+rounding where the fused step uses its own vectorisable ``exp``.
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from numba import njit
+
+from seat_env.dynamics.seat_only import seat_only_step
+from seat_env.dynamics.truck import truck_step
+from seat_env.envs import make_config
+from seat_env.metrics import CausalWeighting, episode_metrics
+
+N_STEPS = 400
+
+
+def _drive(env_id: str, seed: int = 3):
+    env = gym.make(env_id, episode_duration=N_STEPS * 1e-3, t_reach=0.05)
+    env.reset(seed=seed)
+    sim = env.unwrapped.sim
+    rng = np.random.default_rng(seed)
+    acts = rng.uniform(-1.2, 1.2, (N_STEPS, 1)).astype(np.float32)
+    infos = [env.step(a)[1:] for a in acts]
+    return env, sim, acts, infos
+
+
+@pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeat-v0", "SeatEnv/PaperSeat-v0", "SeatEnv/TruckSeatBump-v0"])
+def test_fused_step_equals_the_pieces(env_id):
+    env, sim, acts, steps = _drive(env_id)
+    cfg = make_config(env.unwrapped.task, episode_duration=N_STEPS * 1e-3)
+    truck = sim.truck
+    exc, ref = sim.excitation, sim.reference
+    n_state = 12 if truck else 2
+    state = np.zeros((n_state, 1))
+    if not truck:
+        state[:, 0] = cfg.initial_state
+    params = sim.params.copy()
+    dt, n_sub = sim.dt, sim.n_sub
+    comfort = CausalWeighting("Wk", 1.0 / dt, 1)
+    z, zd = exc.sample(np.zeros(1))
+    knots0 = np.vstack([z, zd])
+    prev = 0.0
+    record = {k: [] for k in ("t", "x_h", "x_hd", "seat_accel", "floor_accel", "actuator_force", "stroke")}
+    for k, (a, (reward, term, trunc, info)) in enumerate(zip(acts, steps)):
+        t1 = np.array([(k + 1) * dt]) if k == 0 else np.array([steps[k - 1][3]["t"] + dt])
+        z, zd = exc.sample(t1)
+        knots1 = np.vstack([z, zd])
+        u = float(np.clip(a[0], -1.0, 1.0))
+        cmd = np.array([u * sim.action_scale])
+        if truck:
+            out = truck_step(state, params, knots0, knots1, cmd, dt, n_sub)
+            x_h, seat_acc, force = state[4, 0], out[0, 0], out[4, 0]
+        else:
+            out = seat_only_step(state, params, knots0, knots1, cmd, dt, n_sub,
+                                 nonlinear=cfg.seat_force_law == "nonlinear")
+            x_h, seat_acc, force = state[0, 0], out[0, 0], cmd[0]
+        x_hd = ref.sample(t1)[0][0]
+        # the same arithmetic: bit-identical
+        assert info["t"] == t1[0]
+        assert info["x_h"] == x_h and info["seat_accel"] == seat_acc and info["actuator_force"] == force
+        assert info["x_hd"] == x_hd and info["action_applied"] == cmd[0]
+        assert info["action_clipped"] == (abs(float(a[0])) > 1.0)
+        a_wk = comfort.step(np.array([seat_acc]))[0]
+        w = cfg.reward_weights
+        e = (x_h - x_hd) / 0.01
+        assert info["cost_comfort"] == w.comfort * (a_wk * a_wk)
+        assert info["cost_tracking"] == w.tracking * (e * e)
+        assert info["cost_chattering"] == w.chattering * (u - prev) * (u - prev)
+        assert info["cost_effort"] == w.effort * ((force / sim.force_limit) * (force / sim.force_limit))
+        # the fused reward uses its own exp: within 2 ulp of libm's
+        cost = info["cost_tracking"] + info["cost_comfort"] + info["cost_chattering"] + info["cost_effort"]
+        assert not term
+        assert reward == pytest.approx(math.exp(-min(cost, 80.0)), rel=4.5e-16, abs=0)
+        for key in record:
+            record[key].append(info[key])
+        knots0, prev = knots1, u
+    # the streaming metrics equal the offline ones on the recorded trace
+    assert steps[-1][2]  # truncated: the last step carries the episode's metrics
+    rec = {k: np.array(v) for k, v in record.items()}
+    offline = episode_metrics(rec, dt, t_reach=0.05, f_c=cfg.chattering_cutoff_hz,
+                              force_limit=sim.force_limit, stroke_limit=sim.stroke_limit)
+    online = steps[-1][3]["episode_metrics"]
+    for key in ("tracking_rms", "tracking_max", "peak_force", "chattering_energy", "awk_rms", "vdv"):
+        assert online[key] == pytest.approx(offline[key], rel=1e-12, abs=1e-300), key
+
+
+def test_exp_neg_matches_libm():
+    from seat_env.envs._shell import MAX_COST, _exp_neg
+
+    @njit
+    def batch(c):
+        out = np.empty_like(c)
+        for i in range(c.shape[0]):
+            out[i] = _exp_neg(c[i])
+        return out
+
+    c = np.concatenate([np.linspace(0.0, MAX_COST, 200001), np.random.default_rng(1).uniform(0, MAX_COST, 100000),
+                        [0.0, 0.5, 1e-300, 79.99999999, MAX_COST]])
+    ref = np.exp(-c)
+    assert np.all(np.abs(batch(c) - ref) <= 4.5e-16 * ref)
+
+
+def test_fma_is_exactly_rounded():
+    from seat_env._numerics import fma
+
+    @njit
+    def batch(a, b, c):
+        out = np.empty_like(a)
+        for i in range(a.shape[0]):
+            out[i] = fma(a[i], b[i], c[i])
+        return out
+
+    rng = np.random.default_rng(2)
+    a, b, c = (rng.normal(0, 1, 2000) * 10.0 ** rng.integers(-8, 8, 2000) for _ in range(3))
+    got = batch(a, b, c)
+    for x, y, z, g in zip(a, b, c, got):
+        assert g == float(Fraction(x) * Fraction(y) + Fraction(z))
+    # the point of an fma: one rounding, where a*b + c rounds twice
+    x = 1.0 + 2.0 ** -30
+    assert batch(np.array([x]), np.array([x]), np.array([-1.0]))[0] == 2.0 ** -29 + 2.0 ** -60
