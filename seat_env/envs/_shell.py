@@ -34,7 +34,7 @@ from ..metrics._kernels import accumulate_range, sos_filter_range
 from ..road.reference import sine_reference
 from ..road.sweep import sweep_frequency_scalar, sweep_phase_rate
 
-__all__ = ["INFO_ROWS", "W_ROWS", "CONSTS", "BLOCK", "PARALLEL_MIN_N", "env_step"]
+__all__ = ["INFO_ROWS", "W_ROWS", "CONSTS", "BLOCK", "PARALLEL_MIN_N", "MAX_COST", "env_step", "env_step_serial"]
 
 #: Batches at least this large use the threaded variant.
 PARALLEL_MIN_N = 256
@@ -368,6 +368,8 @@ def _env_step(W, P, C, action, obs, info, noise, E, Z):
 
 
 _env_step_serial, _env_step_parallel = serial_and_parallel(_env_step)
+#: The serial variant, for callers that know their batch is small (the single env).
+env_step_serial = _env_step_serial
 
 
 def env_step(W, P, C, action, obs, info, noise, E, Z):

@@ -21,7 +21,7 @@ from ..params import RANDOMIZATION, ModelParams, pack_seat_only, pack_truck, ran
 from ..road import make_excitation, make_reference
 from ..dynamics.common import stage_hermite_table
 from ..metrics.weighting import weighting_sos
-from ._shell import CONSTS, EXC_EXTERNAL, INFO_ROWS, MAX_COST, W_X, env_step
+from ._shell import CONSTS, EXC_EXTERNAL, INFO_ROWS, MAX_COST, W_X, env_step, env_step_serial
 from .config import TaskConfig
 
 _ROW = {name: k for k, name in enumerate(INFO_ROWS)}
@@ -201,6 +201,11 @@ class SeatSimulation:
         self.last_obs = np.zeros((n, self.n_obs), dtype=np.float32)
         self._info = np.zeros((len(INFO_ROWS), n))
         self._action_one = np.zeros(1)
+        if n == 1:  # the lean single-env path (step_one): views and arguments made once
+            self._info_one = self._info.reshape(-1)
+            self.obs_one = self.last_obs.reshape(-1)
+            self._args_one = (self.W, self.params, self.C, self._action_one, self.last_obs, self._info,
+                              self._noise, self._E, self._Z)
 
     # ------------------------------------------------------------------ seeding and reset
     def seed_env(self, i: int, seed: int | None) -> None:
@@ -310,10 +315,13 @@ class SeatSimulation:
             clipped = bool(c[0])
         if self._external_excitation:
             self._sample_external()
-        env_step(self.W, self.params, self.C, a, self.last_obs, self._info, self._noise, self._E, self._Z)
+        if a is self._action_one:
+            env_step_serial(*self._args_one)  # the arrays of a single env, bound once
+        else:
+            env_step(self.W, self.params, self.C, a, self.last_obs, self._info, self._noise, self._E, self._Z)
         if self._noise_std is not None and self._noise_pos[0] >= self._noise_chunk:
             self._refill_noise(0)
-        return self._info[:, 0].tolist(), clipped
+        return self._info_one.tolist(), clipped
 
     def _sample_external(self) -> None:
         """Knots at the end of the period of an excitation the fused step does not evaluate."""

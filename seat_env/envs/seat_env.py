@@ -83,7 +83,7 @@ class SeatEnv(gym.Env):
             info["episode_metrics"] = sim.metrics.result(0)
         if self.render_mode is not None:
             self._trace.append((v[0], v[3], v[7]))
-        return sim.last_obs[0].copy(), v[20], term, trunc, info
+        return sim.obs_one.copy(), v[20], term, trunc, info
 
     def render(self):
         if self.render_mode != "rgb_array":
