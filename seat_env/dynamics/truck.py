@@ -243,49 +243,49 @@ def _rk4_substep(pp, w, y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11,
     ``(z_L, z_R, ż_L, ż_R)`` at the start and end of the control period. The relief valve and
     the spool stops are applied to the result.
     """
-    zl0 = _dot4(w[0], w[1], w[2], w[3], a0, a2, b0, b2)
-    zr0 = _dot4(w[0], w[1], w[2], w[3], a1, a3, b1, b3)
-    zld0 = _dot4(w[4], w[5], w[6], w[7], a0, a2, b0, b2)
-    zrd0 = _dot4(w[4], w[5], w[6], w[7], a1, a3, b1, b3)
-    zl1 = _dot4(w[8], w[9], w[10], w[11], a0, a2, b0, b2)
-    zr1 = _dot4(w[8], w[9], w[10], w[11], a1, a3, b1, b3)
-    zld1 = _dot4(w[12], w[13], w[14], w[15], a0, a2, b0, b2)
-    zrd1 = _dot4(w[12], w[13], w[14], w[15], a1, a3, b1, b3)
-    zl2 = _dot4(w[16], w[17], w[18], w[19], a0, a2, b0, b2)
-    zr2 = _dot4(w[16], w[17], w[18], w[19], a1, a3, b1, b3)
-    zld2 = _dot4(w[20], w[21], w[22], w[23], a0, a2, b0, b2)
-    zrd2 = _dot4(w[20], w[21], w[22], w[23], a1, a3, b1, b3)
+    zl0, zr0, zld0, zrd0 = _road_at(w, 0, a0, a1, a2, a3, b0, b1, b2, b3)
+    zl1, zr1, zld1, zrd1 = _road_at(w, 8, a0, a1, a2, a3, b0, b1, b2, b3)
+    zl2, zr2, zld2, zrd2 = _road_at(w, 16, a0, a1, a2, a3, b0, b1, b2, b3)
     hh = 0.5 * h
-    c = h / 6.0
+    y = (y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11)
     # the stage sum k1 + 2 k2 + 2 k3 + k4 accumulates as the stages come, so only one stage's
     # derivatives are live at a time (fewer register spills in the vectorised loop)
-    k = _eval(pp, y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11, zl0, zr0, zld0, zrd0, u)
-    s = (k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7], k[8], k[9], k[10], k[11])
-    k = _eval(pp, fma(hh, k[0], y0), fma(hh, k[1], y1), fma(hh, k[2], y2), fma(hh, k[3], y3),
-              fma(hh, k[4], y4), fma(hh, k[5], y5), fma(hh, k[6], y6), fma(hh, k[7], y7),
-              fma(hh, k[8], y8), fma(hh, k[9], y9), fma(hh, k[10], y10), fma(hh, k[11], y11),
-              zl1, zr1, zld1, zrd1, u)
-    s = (fma(2.0, k[0], s[0]), fma(2.0, k[1], s[1]), fma(2.0, k[2], s[2]), fma(2.0, k[3], s[3]),
-         fma(2.0, k[4], s[4]), fma(2.0, k[5], s[5]), fma(2.0, k[6], s[6]), fma(2.0, k[7], s[7]),
-         fma(2.0, k[8], s[8]), fma(2.0, k[9], s[9]), fma(2.0, k[10], s[10]), fma(2.0, k[11], s[11]))
-    k = _eval(pp, fma(hh, k[0], y0), fma(hh, k[1], y1), fma(hh, k[2], y2), fma(hh, k[3], y3),
-              fma(hh, k[4], y4), fma(hh, k[5], y5), fma(hh, k[6], y6), fma(hh, k[7], y7),
-              fma(hh, k[8], y8), fma(hh, k[9], y9), fma(hh, k[10], y10), fma(hh, k[11], y11),
-              zl1, zr1, zld1, zrd1, u)
-    s = (fma(2.0, k[0], s[0]), fma(2.0, k[1], s[1]), fma(2.0, k[2], s[2]), fma(2.0, k[3], s[3]),
-         fma(2.0, k[4], s[4]), fma(2.0, k[5], s[5]), fma(2.0, k[6], s[6]), fma(2.0, k[7], s[7]),
-         fma(2.0, k[8], s[8]), fma(2.0, k[9], s[9]), fma(2.0, k[10], s[10]), fma(2.0, k[11], s[11]))
-    k = _eval(pp, fma(h, k[0], y0), fma(h, k[1], y1), fma(h, k[2], y2), fma(h, k[3], y3),
-              fma(h, k[4], y4), fma(h, k[5], y5), fma(h, k[6], y6), fma(h, k[7], y7),
-              fma(h, k[8], y8), fma(h, k[9], y9), fma(h, k[10], y10), fma(h, k[11], y11),
-              zl2, zr2, zld2, zrd2, u)
+    k = _eval_at(pp, y, zl0, zr0, zld0, zrd0, u)
+    s = k
+    k = _eval_at(pp, _axpy(hh, k, y), zl1, zr1, zld1, zrd1, u)
+    s = _axpy(2.0, k, s)
+    k = _eval_at(pp, _axpy(hh, k, y), zl1, zr1, zld1, zrd1, u)
+    s = _axpy(2.0, k, s)
+    k = _eval_at(pp, _axpy(h, k, y), zl2, zr2, zld2, zrd2, u)
+    y = _axpy(h / 6.0, _axpy(1.0, s, k), y)
     prel = pp[_PREL]
     xvm = pp[_XVMAX]
-    return (fma(c, s[0] + k[0], y0), fma(c, s[1] + k[1], y1), fma(c, s[2] + k[2], y2),
-            fma(c, s[3] + k[3], y3), fma(c, s[4] + k[4], y4), fma(c, s[5] + k[5], y5),
-            fma(c, s[6] + k[6], y6), fma(c, s[7] + k[7], y7), fma(c, s[8] + k[8], y8),
-            fma(c, s[9] + k[9], y9), min(max(fma(c, s[10] + k[10], y10), -prel), prel),
-            min(max(fma(c, s[11] + k[11], y11), -xvm), xvm))
+    return (y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9],
+            min(max(y[10], -prel), prel), min(max(y[11], -xvm), xvm))
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _eval_at(pp, y, zl, zr, zld, zrd, u):
+    """The 12 derivatives of :func:`_eval` at the state tuple ``y``."""
+    r = _eval(pp, y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], zl, zr, zld, zrd, u)
+    return (r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10], r[11])
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _axpy(a, x, y):
+    """``a·x + y`` over two 12-tuples, as fused multiply-adds."""
+    return (fma(a, x[0], y[0]), fma(a, x[1], y[1]), fma(a, x[2], y[2]), fma(a, x[3], y[3]),
+            fma(a, x[4], y[4]), fma(a, x[5], y[5]), fma(a, x[6], y[6]), fma(a, x[7], y[7]),
+            fma(a, x[8], y[8]), fma(a, x[9], y[9]), fma(a, x[10], y[10]), fma(a, x[11], y[11]))
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _road_at(w, o, a0, a1, a2, a3, b0, b1, b2, b3):
+    """Road ``(z_L, z_R, ż_L, ż_R)`` at one RK4 node: Hermite weights ``w[o:o+8]`` on the knots."""
+    return (_dot4(w[o], w[o + 1], w[o + 2], w[o + 3], a0, a2, b0, b2),
+            _dot4(w[o], w[o + 1], w[o + 2], w[o + 3], a1, a3, b1, b3),
+            _dot4(w[o + 4], w[o + 5], w[o + 6], w[o + 7], a0, a2, b0, b2),
+            _dot4(w[o + 4], w[o + 5], w[o + 6], w[o + 7], a1, a3, b1, b3))
 
 
 @njit(inline="always", cache=True, error_model="numpy")

@@ -104,21 +104,8 @@ def _exp_neg(c):
     n = math.floor(2.0 * c)
     f = -(c - 0.5 * n)
     p = _INV_FACT[15]
-    p = fma(p, f, _INV_FACT[14])
-    p = fma(p, f, _INV_FACT[13])
-    p = fma(p, f, _INV_FACT[12])
-    p = fma(p, f, _INV_FACT[11])
-    p = fma(p, f, _INV_FACT[10])
-    p = fma(p, f, _INV_FACT[9])
-    p = fma(p, f, _INV_FACT[8])
-    p = fma(p, f, _INV_FACT[7])
-    p = fma(p, f, _INV_FACT[6])
-    p = fma(p, f, _INV_FACT[5])
-    p = fma(p, f, _INV_FACT[4])
-    p = fma(p, f, _INV_FACT[3])
-    p = fma(p, f, _INV_FACT[2])
-    p = fma(p, f, 1.0)
-    p = fma(p, f, 1.0)
+    for j in range(14, -1, -1):  # Horner; a constant trip count, unrolled by LLVM
+        p = fma(p, f, _INV_FACT[j])
     return _EXP_NEG_HALF[int(n)] * p
 
 
