@@ -6,7 +6,11 @@ import types
 
 from numba import njit
 
-__all__ = ["serial_and_parallel"]
+__all__ = ["PARALLEL_MIN_N", "serial_and_parallel"]
+
+#: Batches of at least this many envs run the threaded variant of a kernel (below it, the
+#: cost of waking the threads is not repaid).
+PARALLEL_MIN_N = 256
 
 
 def serial_and_parallel(fn, **flags):

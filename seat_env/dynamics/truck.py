@@ -58,6 +58,7 @@ import numpy as np
 from numba import njit, prange, uint64
 
 from ..params import TRUCK_PARAM_NAMES
+from .._jit import PARALLEL_MIN_N, serial_and_parallel
 from .._numerics import fma, sincos
 from .common import nonlinear_force, stage_hermite_table
 
@@ -367,27 +368,16 @@ def _step_block(state, params, road0, road1, spool_cmd, herm, n_sub, h, lo, hi, 
             out[k, i] = o[k, j]
 
 
-def _make_step(variant: str):
-    # Blocks of BLOCK envs, each advanced through all substeps by one _step_block call: the
-    # serial and threaded variants differ only in how the blocks are distributed.
-    def step(state, params, road0, road1, spool_cmd, dt, n_sub, herm, out):
-        n = state.shape[1]
-        h = dt / n_sub
-        n_blocks = (n + BLOCK - 1) // BLOCK
-        for b in prange(n_blocks):
-            lo = b * BLOCK
-            _step_block(state, params, road0, road1, spool_cmd, herm, n_sub, h, lo, min(n, lo + BLOCK), out)
-    # a distinct name per variant: numba's on-disk cache is keyed by the function's name and
-    # signature, so a shared name would hand the parallel dispatcher the serial machine code
-    step.__name__ = step.__qualname__ = f"_truck_step_{variant}"
-    return step
+def _truck_step(state, params, road0, road1, spool_cmd, dt, n_sub, herm, out):
+    """Blocks of ``BLOCK`` envs, each advanced through all substeps by one :func:`_step_block`."""
+    n = state.shape[1]
+    h = dt / n_sub
+    for b in prange((n + BLOCK - 1) // BLOCK):
+        lo = b * BLOCK
+        _step_block(state, params, road0, road1, spool_cmd, herm, n_sub, h, lo, min(n, lo + BLOCK), out)
 
 
-# error_model="numpy": float division by zero gives inf instead of raising; the raise branch
-# would otherwise keep the loops from vectorising (and prange from running in parallel).
-_truck_step_serial = njit(cache=True, error_model="numpy")(_make_step("serial"))
-_truck_step_parallel = njit(cache=True, parallel=True, error_model="numpy")(_make_step("parallel"))
-_PARALLEL_MIN_N = 256
+_truck_step_serial, _truck_step_parallel = serial_and_parallel(_truck_step)
 _HERM_CACHE: dict[tuple[int, float], np.ndarray] = {}
 
 
@@ -412,6 +402,6 @@ def truck_step(state, params, road0, road1, spool_cmd, dt, n_sub, out=None):
     if out is None:
         out = np.empty((N_TRUCK_OUT, state.shape[1]))
     herm = hermite_table(n_sub, dt)
-    kernel = _truck_step_parallel if state.shape[1] >= _PARALLEL_MIN_N else _truck_step_serial
+    kernel = _truck_step_parallel if state.shape[1] >= PARALLEL_MIN_N else _truck_step_serial
     kernel(state, params, road0, road1, spool_cmd, float(dt), int(n_sub), herm, out)
     return out

@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit, prange, uint64
 
-from .._jit import serial_and_parallel
+from .._jit import PARALLEL_MIN_N, serial_and_parallel
 from .._numerics import fma, sincos
 from ..dynamics.seat_only import _seat_block
 from ..dynamics.truck import BLOCK, _step_block
@@ -34,10 +34,7 @@ from ..metrics._kernels import accumulate_range, sos_filter_range
 from ..road.reference import sine_reference
 from ..road.sweep import sweep_frequency_scalar, sweep_phase_rate
 
-__all__ = ["INFO_ROWS", "W_ROWS", "CONSTS", "BLOCK", "PARALLEL_MIN_N", "MAX_COST", "env_step", "env_step_serial"]
-
-#: Batches at least this large use the threaded variant.
-PARALLEL_MIN_N = 256
+__all__ = ["INFO_ROWS", "W_ROWS", "CONSTS", "BLOCK", "MAX_COST", "env_step", "env_step_serial"]
 
 #: Rows of the ``info`` array (all float64; the last five are 0/1 flags and the reward).
 INFO_ROWS = ("t", "x_h", "x_hd", "tracking_error", "seat_accel", "x_s", "floor_accel", "actuator_force",

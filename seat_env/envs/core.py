@@ -15,12 +15,12 @@ from typing import Any
 
 import numpy as np
 
+from ..dynamics.common import stage_hermite_table
 from ..dynamics.truck import N_TRUCK_STATE, TRUCK_OUTPUT_NAMES, truck_outputs
 from ..metrics import EpisodeMetricsAccumulator
+from ..metrics.weighting import weighting_sos
 from ..params import RANDOMIZATION, ModelParams, pack_seat_only, pack_truck, randomization_bounds, sample_params
 from ..road import make_excitation, make_reference
-from ..dynamics.common import stage_hermite_table
-from ..metrics.weighting import weighting_sos
 from ._shell import CONSTS, EXC_EXTERNAL, INFO_ROWS, MAX_COST, W_X, env_step, env_step_serial
 from .config import TaskConfig
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from numba import uint64
 
-from .._jit import serial_and_parallel
+from .._jit import PARALLEL_MIN_N, serial_and_parallel
 
 __all__ = ["QUANTITIES", "sos_step", "sos_filter_into", "sos_filter_range", "accumulate", "accumulate_range",
            "as_kernel_vec"]
@@ -231,8 +231,6 @@ def _accumulate(E, sos_w, zi_seat, zi_floor, sos_hp, zi_hp, buf,
 
 
 _accumulate_serial, _accumulate_parallel = serial_and_parallel(_accumulate)
-#: Batches at least this large use the threaded variant of :func:`accumulate`.
-PARALLEL_MIN_N = 256
 
 
 def accumulate(E, *args):
