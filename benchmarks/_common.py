@@ -62,6 +62,17 @@ def best_rate(fn, calls: int, repeats: int, target_s: float) -> float:
     return best
 
 
+def parse_args(doc: str, quick: tuple[int, float], full: tuple[int, float]):
+    """``(args, repeats, target_s)`` from the command line (``--quick``), ``doc`` its help."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="short run (< 30 s)")
+    args = ap.parse_args()
+    repeats, target = quick if args.quick else full
+    return args, repeats, target
+
+
 def print_header(title: str, quick: bool, repeats: int, target: float) -> None:
     """The run's title, the machine and the timing protocol."""
     print(title + (" (--quick)" if quick else ""))

@@ -16,12 +16,11 @@ Every figure is the best of a few repeats after a warm-up (numba compiles on fir
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 
-from _common import best_rate, print_header  # noqa: E402  (sibling module of the scripts)
+from _common import best_rate, parse_args, print_header  # noqa: E402  (sibling module of the scripts)
 
 
 def single_stepper(env_id: str, action):
@@ -59,10 +58,7 @@ def vector_stepper(env_id: str, n: int, action, **kw):
 
 # --------------------------------------------------------------------------- main
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="short run (< 30 s)")
-    args = ap.parse_args()
-    repeats, target = (3, 0.3) if args.quick else (5, 1.5)
+    args, repeats, target = parse_args(__doc__, quick=(3, 0.3), full=(5, 1.5))
 
     import seat_env  # noqa: F401  (registers SeatEnv/*)
 

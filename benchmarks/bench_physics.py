@@ -14,12 +14,11 @@ Every figure is the best of a few repeats after a warm-up (numba compiles on fir
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 
-from _common import best_rate, print_header  # noqa: E402  (sibling module of the scripts)
+from _common import best_rate, parse_args, print_header  # noqa: E402  (sibling module of the scripts)
 
 
 # --------------------------------------------------------------------------- workloads
@@ -103,10 +102,7 @@ def cartpole_vector_stepper(n: int):
 
 # --------------------------------------------------------------------------- main
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="short run (< 30 s)")
-    args = ap.parse_args()
-    repeats, target = (3, 0.15) if args.quick else (7, 0.5)
+    args, repeats, target = parse_args(__doc__, quick=(3, 0.15), full=(7, 0.5))
 
     print_header("seat_env physics-kernel benchmark", args.quick, repeats, target)
 

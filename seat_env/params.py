@@ -20,11 +20,12 @@ raises :class:`ValueError` naming the field.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from ._checks import check_finite
 
 __all__ = [
     "SeatParams",
@@ -47,12 +48,7 @@ class _Validated:
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             value = getattr(self, f.name)
             name = f"{type(self).__name__}.{f.name}"
-            try:
-                v = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"{name} must be a real number, got {value!r}") from None
-            if not math.isfinite(v):
-                raise ValueError(f"{name} must be finite, got {value!r}")
+            v = check_finite(name, value)
             if f.metadata.get("positive", True):
                 if v <= 0.0:
                     raise ValueError(f"{name} must be > 0 ({f.metadata['unit']}), got {value!r}")

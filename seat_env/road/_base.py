@@ -1,31 +1,21 @@
 """Shared base classes and argument checks for the excitation library.
 
 Nothing here imports from other parts of :mod:`seat_env` (the excitation library is
-self-contained: numpy/scipy, and the shared elementary functions of ``seat_env._numerics``).
+self-contained: numpy/scipy, and the shared helpers ``seat_env._numerics`` and ``seat_env._checks``).
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
+
+from .._checks import check_finite
 
 __all__ = ["Excitation", "Reference"]
 
 
 # --------------------------------------------------------------------------- checks
-def check_finite(name: str, value: Any) -> float:
-    """Return ``value`` as a float; raise ``ValueError`` naming ``name`` if it is not finite."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return v
-
-
 def check_positive(name: str, value: Any) -> float:
     """Return ``value`` as a float; raise ``ValueError`` naming ``name`` unless finite and > 0."""
     v = check_finite(name, value)
