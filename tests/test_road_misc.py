@@ -125,3 +125,23 @@ def test_sample_cost_is_vectorised():
         for _ in range(20):
             exc.sample(t)
         assert (time.perf_counter() - t0) / 20 < 0.02  # generous bound: a loop over envs is ~100×
+
+
+@pytest.mark.parametrize("name, kwargs", [("iso8608", {"road_class": "C", "speed": 20.0, "duration": 2.0}),
+                                          ("bump", {"tracks": "left"}), ("road_sweep", {}), ("sprung_sweep", {})])
+def test_sample_into_equals_sample(name, kwargs):
+    """The environments' per-step path (``sample_into``) writes exactly what ``sample`` returns."""
+    from seat_env.road import make_excitation
+
+    exc = make_excitation(name, n_envs=3, **kwargs)
+    for i in range(3):
+        exc.resample(i, np.random.default_rng(i))
+    t = np.array([-0.01, 0.7, 1.02])
+    z, z_dot = exc.sample(t)
+    out = np.full((2 * z.shape[0], 3), np.nan)
+    exc.sample_into(t, out)
+    assert np.array_equal(out, np.vstack([z, z_dot]))
+    if name == "iso8608":
+        assert np.all(out[:, 0] == 0.0)  # flat road before the start
+        with pytest.raises(ValueError, match="duration"):
+            exc.sample_into(np.array([0.0, 0.0, 2.5]), out)

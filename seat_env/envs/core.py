@@ -325,10 +325,7 @@ class SeatSimulation:
 
     def _sample_external(self) -> None:
         """Knots at the end of the period of an excitation the fused step does not evaluate."""
-        z, zd = self.excitation.sample(self.t + self.dt)
-        m = z.shape[0]
-        self._knots_end[:m] = z
-        self._knots_end[m:] = zd
+        self.excitation.sample_into(self.t + self.dt, self._knots_end)
 
     def step_arrays(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Advance every env one control period; returns ``(info, clipped)``.

@@ -85,6 +85,17 @@ class Excitation:
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError
 
+    def sample_into(self, t: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`sample` written into ``out`` (2·n_tracks, N): rows ``z`` then ``ż``.
+
+        The environments call this every control period; excitations override it where a
+        compiled path avoids the intermediate arrays.
+        """
+        z, z_dot = self.sample(t)
+        m = z.shape[0]
+        out[:m] = z
+        out[m:] = z_dot
+
     def frequency_hz(self, t: np.ndarray) -> np.ndarray:
         """No sweep drives this excitation: NaN for every time."""
         return np.full(as_time(t).shape, np.nan)

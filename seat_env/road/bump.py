@@ -2,13 +2,32 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from ._base import Excitation, as_time, check_finite, check_nonnegative, check_positive
 
 __all__ = ["Bump"]
 
 _TRACKS = ("both", "left", "right")
+
+
+@njit(cache=True)
+def _bump_knots(t, height, length, speed, t_start, mask_left, mask_right, out):
+    """Rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` at times ``t`` (N,) (see :class:`Bump`)."""
+    k = 2.0 * np.pi / length
+    half = 0.5 * height
+    for j in range(t.shape[0]):
+        s = speed * (t[j] - t_start)
+        on = s >= 0.0 and s <= length
+        z = half * (1.0 - math.cos(k * s)) if on else 0.0
+        z_dot = half * k * speed * math.sin(k * s) if on else 0.0
+        out[0, j] = mask_left * z
+        out[1, j] = mask_right * z
+        out[2, j] = mask_left * z_dot
+        out[3, j] = mask_right * z_dot
 
 
 class Bump(Excitation):
@@ -61,13 +80,17 @@ class Bump(Excitation):
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(z, ż)`` of shape (2, N) [m, m/s]: row 0 left, row 1 right."""
         t = as_time(t)
-        s = self.speed * (t - self.t_start)
-        on = (s >= 0.0) & (s <= self.length)
-        k = 2.0 * np.pi / self.length
-        half = 0.5 * self.height
-        z = np.where(on, half * (1.0 - np.cos(k * s)), 0.0)
-        z_dot = np.where(on, half * k * self.speed * np.sin(k * s), 0.0)
-        return self._mask * z, self._mask * z_dot
+        out = np.empty((4, t.shape[0]))
+        self._knots(t, out)
+        return out[:2], out[2:]
+
+    def sample_into(self, t: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`sample` written into the rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` (4, N)."""
+        self._knots(as_time(t), out)
+
+    def _knots(self, t: np.ndarray, out: np.ndarray) -> None:
+        _bump_knots(t, self.height, self.length, self.speed, self.t_start,
+                    float(self._mask[0, 0]), float(self._mask[1, 0]), out)
 
     def __repr__(self) -> str:
         return (f"Bump(height={self.height!r}, length={self.length!r}, speed={self.speed!r}, "

@@ -42,6 +42,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy import fft as sp_fft
 from scipy import special
 
@@ -85,6 +86,63 @@ def isotropic_coherence(n: np.ndarray, track_width: float, waviness: float = 2.0
         g = 2.0 ** (1.0 - nu) / special.gamma(nu) * a ** nu * special.kv(nu, a)
     # a → 0 limit is 1; for large a, K_ν underflows to 0 (a**nu*0 = 0) — keep it finite.
     return np.where(a > 0, np.nan_to_num(g, nan=0.0), 1.0)
+
+
+@njit(cache=True)
+def _catmull_rom(flat, offsets, x, dx, n_cells):
+    """Catmull-Rom value and slope ``(z, dz/dx)`` at distances ``x`` (M,) [m], each (tracks, M).
+
+    Track ``k`` starts at ``flat[offsets[k, j]]`` for column ``j`` (``offsets`` (tracks, M), or
+    (tracks, 1) for one env at every ``x``). Nodes sit at ``(i − 1)·dx``; tangents
+    ``m1 = (p2 − p0)/2``, ``m2 = (p3 − p1)/2`` and the cubic Hermite basis in the cell fraction
+    ``u``. Compiled: the environments sample the road every control period.
+    """
+    m = offsets.shape[0]
+    cols = x.shape[0]
+    one = offsets.shape[1] == 1
+    z = np.empty((m, cols))
+    dz = np.empty((m, cols))
+    for j in range(cols):
+        xj = x[j]
+        s = max(xj, 0.0) / dx  # position in cells from x = 0
+        i = min(int(math.floor(s)), n_cells)
+        u = s - i
+        u2 = u * u
+        u3 = u2 * u
+        for k in range(m):
+            base = offsets[k, 0 if one else j] + i  # the stencil's first node (x_{i-1})
+            p0 = np.float64(flat[base])
+            p1 = np.float64(flat[base + 1])
+            p2 = np.float64(flat[base + 2])
+            p3 = np.float64(flat[base + 3])
+            m1 = 0.5 * (p2 - p0)
+            m2 = 0.5 * (p3 - p1)
+            z[k, j] = ((2 * u3 - 3 * u2 + 1) * p1 + (u3 - 2 * u2 + u) * m1
+                       + (-2 * u3 + 3 * u2) * p2 + (u3 - u2) * m2)
+            dz[k, j] = ((6 * u2 - 6 * u) * (p1 - p2) + (3 * u2 - 4 * u + 1) * m1 + (3 * u2 - 2 * u) * m2) / dx
+    return z, dz
+
+
+@njit(cache=True)
+def _road_knots(flat, offsets, t, speed, dx, n_cells, t_max, out):
+    """Rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` at times ``t`` (N,): the profile at ``x = speed·t``.
+
+    Flat road (zeros) for ``t < 0``. Returns False (and writes nothing) if some ``t > t_max``.
+    """
+    n = t.shape[0]
+    for j in range(n):
+        if t[j] > t_max:
+            return False
+    x = np.empty(n)
+    for j in range(n):
+        x[j] = speed * t[j]
+    z, dz_dx = _catmull_rom(flat, offsets, x, dx, n_cells)
+    for j in range(n):
+        before = t[j] < 0.0
+        for k in range(2):
+            out[k, j] = 0.0 if before else z[k, j]
+            out[2 + k, j] = 0.0 if before else dz_dx[k, j] * speed
+    return True
 
 
 class ISO8608Road(Excitation):
@@ -265,15 +323,23 @@ class ISO8608Road(Excitation):
             raise RuntimeError(f"ISO8608Road: env(s) {missing[:8].tolist()}"
                                f"{'...' if missing.size > 8 else ''} have no profile yet; "
                                "call resample(index, rng) first (the env does it on reset)")
-        if np.any(t > self.duration * (1.0 + 1e-12)):
+        out = np.empty((4, self.n_envs))
+        self._knots(t, out)
+        return out[:2], out[2:]
+
+    def sample_into(self, t: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`sample` written into the rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` (4, n_envs)."""
+        t = as_time(t)
+        if t.shape != (self.n_envs,):
+            raise ValueError(f"t must have shape (n_envs,) = ({self.n_envs},), got {t.shape}")
+        if not self._all_ready:
+            self.sample(t)  # raises, naming the envs without a profile
+        self._knots(t, out)
+
+    def _knots(self, t: np.ndarray, out: np.ndarray) -> None:
+        if not _road_knots(self._flat, self._offsets, t, self.speed, self.dx, self._n_cells,
+                           self.duration * (1.0 + 1e-12), out):
             raise ValueError(f"t must be <= duration = {self.duration} s, got max {t.max()}")
-        z, dz_dx = self._interp(self._offsets, self.speed * t)
-        z_dot = dz_dx * self.speed
-        before = t < 0.0  # flat road before the start
-        if np.any(before):
-            z = np.where(before, 0.0, z)
-            z_dot = np.where(before, 0.0, z_dot)
-        return z, z_dot
 
     def evaluate(self, index: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Profile of env ``index`` at distances ``x`` (M,) [m]: ``(z, dz/dx)``, each (2, M) [m, –].
@@ -293,24 +359,7 @@ class ISO8608Road(Excitation):
 
     def _interp(self, offsets: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Catmull-Rom value and slope at distances ``x`` [m]; ``offsets`` (2, 1 or N) track starts."""
-        s = np.maximum(x, 0.0) / self.dx  # position in cells from x = 0
-        i = np.minimum(np.floor(s).astype(np.int64), self._n_cells)
-        u = s - i
-        base = offsets + i  # (2, N): flat index of the stencil's first node (x_{i−1})
-        f = self._flat
-        p0 = f[base].astype(np.float64)
-        p1 = f[base + 1].astype(np.float64)
-        p2 = f[base + 2].astype(np.float64)
-        p3 = f[base + 3].astype(np.float64)
-        # Catmull-Rom: tangents m1 = (p2 − p0)/2, m2 = (p3 − p1)/2, cubic Hermite basis in u.
-        m1 = 0.5 * (p2 - p0)
-        m2 = 0.5 * (p3 - p1)
-        u2 = u * u
-        u3 = u2 * u
-        z = ((2 * u3 - 3 * u2 + 1) * p1 + (u3 - 2 * u2 + u) * m1
-             + (-2 * u3 + 3 * u2) * p2 + (u3 - u2) * m2)
-        dz_du = (6 * u2 - 6 * u) * (p1 - p2) + (3 * u2 - 4 * u + 1) * m1 + (3 * u2 - 2 * u) * m2
-        return z, dz_du / self.dx
+        return _catmull_rom(self._flat, np.ascontiguousarray(offsets), x, self.dx, self._n_cells)
 
     def __repr__(self) -> str:
         cls = self.road_class if self.road_class is not None else f"gd_n0={self.gd_n0:g}"
