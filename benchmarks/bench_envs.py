@@ -56,6 +56,11 @@ def vector_stepper(env_id: str, n: int, action, **kw):
     return step, env
 
 
+#: Single envs measured: the two of the goals, then the road tasks (their excitation is sampled
+#: by a separate compiled call each step, not inside the fused step).
+SINGLE_IDS = ("SeatEnv/TruckSeat-v0", "SeatEnv/PaperSeat-v0", "SeatEnv/TruckSeatRoad-v0", "SeatEnv/TruckSeatBump-v0")
+
+
 # --------------------------------------------------------------------------- main
 def main() -> None:
     args, repeats, target = parse_args(__doc__, quick=(3, 0.3), full=(5, 1.5))
@@ -70,7 +75,7 @@ def main() -> None:
 
     # warm-up: numba compiles / loads its cache on the first env step of each size
     t0 = time.perf_counter()
-    for env_id in ("SeatEnv/TruckSeat-v0", "SeatEnv/PaperSeat-v0"):
+    for env_id in SINGLE_IDS:
         fn, env, _ = single_stepper(env_id, seat_action)
         for _ in range(20):
             fn()
@@ -89,7 +94,7 @@ def main() -> None:
     cart1 = best_rate(fn, 2000, repeats, target)
     cart_ep = cnt["steps"] / max(cnt["episodes"], 1)
     env.close()
-    for env_id in ("SeatEnv/TruckSeat-v0", "SeatEnv/PaperSeat-v0"):
+    for env_id in SINGLE_IDS:
         fn, env, cnt = single_stepper(env_id, seat_action)
         rate = best_rate(fn, 500, repeats, target)
         note = f"{cnt['episodes']} episode ends in {cnt['steps']:,} steps"
