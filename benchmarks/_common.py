@@ -80,3 +80,13 @@ def print_header(title: str, quick: bool, repeats: int, target: float) -> None:
         print("  " + line)
     print(f"  timing         : best of {repeats} repeats of ~{target:g} s each, after warm-up")
     print()
+
+
+def print_footer(t_start: float) -> None:
+    """The load average at the end of the run and its total time (from ``t_start``)."""
+    try:
+        with open("/proc/loadavg") as f:
+            load = " ".join(f.read().split()[:3])
+    except OSError:
+        load = "n/a"
+    print(f"load average at end: {load}; total run time {time.perf_counter() - t_start:.1f} s")

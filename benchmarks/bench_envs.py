@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from _common import best_rate, parse_args, print_header  # noqa: E402  (sibling module of the scripts)
+from _common import best_rate, parse_args, print_footer, print_header  # noqa: E402  (sibling module of the scripts)
 
 
 def single_stepper(env_id: str, action):
@@ -147,12 +147,7 @@ def main() -> None:
     print(f"  TruckSeat N=4096 >= 0.25× CartPole vector env : {r4k:.2f}× -> "
           f"{'met' if r4k >= 0.25 else 'NOT met'}")
     print()
-    try:
-        with open("/proc/loadavg") as f:
-            load = " ".join(f.read().split()[:3])
-    except OSError:
-        load = "n/a"
-    print(f"load average at end: {load}; total run time {time.perf_counter() - t_start:.1f} s")
+    print_footer(t_start)
 
 
 if __name__ == "__main__":

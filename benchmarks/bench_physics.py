@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from _common import best_rate, parse_args, print_header  # noqa: E402  (sibling module of the scripts)
+from _common import best_rate, parse_args, print_footer, print_header  # noqa: E402  (sibling module of the scripts)
 
 
 # --------------------------------------------------------------------------- workloads
@@ -169,12 +169,7 @@ def main() -> None:
     print(f"  truck N=4096 >= 2 M env-steps/s          : {big / 1e6:.2f} M/s -> "
           f"{'met' if big >= 2e6 else 'NOT met'}")
     print()
-    try:
-        with open("/proc/loadavg") as f:
-            load = " ".join(f.read().split()[:3])
-    except OSError:
-        load = "n/a"
-    print(f"load average at end: {load}; total run time {time.perf_counter() - t_start:.1f} s")
+    print_footer(t_start)
 
 
 if __name__ == "__main__":

@@ -157,31 +157,36 @@ def _eval(p, xu, thu, xs, ths, xh, vu, wu, vs, ws, vh, pl, xv, zl, zr, zld, zrd,
 
 
 @njit(inline="always", cache=True, error_model="numpy")
-def _params_of(params, i):
+def _packed_of(params, i):
     """Env ``i``'s column of the packed parameters as a tuple (``TRUCK_PARAM_NAMES`` order).
 
     A tuple of floats, not an array view, so the parallel loop does no reference counting on
-    the shared parameter array; six reciprocals (``_INV_*``) follow the packed values.
+    the shared parameter array.
     """
     return (params[0, i], params[1, i], params[2, i], params[3, i], params[4, i], params[5, i], params[6, i],
             params[7, i], params[8, i], params[9, i], params[10, i], params[11, i], params[12, i], params[13, i],
             params[14, i], params[15, i], params[16, i], params[17, i], params[18, i], params[19, i],
             params[20, i], params[21, i], params[22, i], params[23, i], params[24, i], params[25, i],
-            params[26, i], params[27, i], params[28, i],
-            # reciprocals, so the 17 right-hand-side evaluations per step multiply, not divide
-            1.0 / params[_MU, i], 1.0 / params[_JU, i], 1.0 / params[_MS, i], 1.0 / params[_JS, i],
+            params[26, i], params[27, i], params[28, i])
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _reciprocals(params, i):
+    """The six reciprocals ``_INV_*`` of env ``i``, so the right-hand sides multiply, not divide."""
+    return (1.0 / params[_MU, i], 1.0 / params[_JU, i], 1.0 / params[_MS, i], 1.0 / params[_JS, i],
             1.0 / params[_MH, i], 1.0 / params[_TAU, i])
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _params_of(params, i):
+    """The parameter tuple ``_eval`` takes: :func:`_packed_of` then :func:`_reciprocals`."""
+    return _packed_of(params, i) + _reciprocals(params, i)
 
 
 @njit(inline="always", cache=True, error_model="numpy")
 def _params_inv(params, i, inv, j):
     """:func:`_params_of` with the reciprocals read from ``inv[:, j]`` (computed once per step)."""
-    return (params[0, i], params[1, i], params[2, i], params[3, i], params[4, i], params[5, i], params[6, i],
-            params[7, i], params[8, i], params[9, i], params[10, i], params[11, i], params[12, i], params[13, i],
-            params[14, i], params[15, i], params[16, i], params[17, i], params[18, i], params[19, i],
-            params[20, i], params[21, i], params[22, i], params[23, i], params[24, i], params[25, i],
-            params[26, i], params[27, i], params[28, i],
-            inv[0, j], inv[1, j], inv[2, j], inv[3, j], inv[4, j], inv[5, j])
+    return _packed_of(params, i) + (inv[0, j], inv[1, j], inv[2, j], inv[3, j], inv[4, j], inv[5, j])
 
 
 @njit(cache=True)
@@ -335,12 +340,9 @@ def _step_block(state, params, road0, road1, spool_cmd, herm, n_sub, h, lo, hi, 
         i = base + uint64(j)
         for k in range(N_TRUCK_STATE):
             y[k, j] = state[k, i]
-        inv[0, j] = 1.0 / params[_MU, i]
-        inv[1, j] = 1.0 / params[_JU, i]
-        inv[2, j] = 1.0 / params[_MS, i]
-        inv[3, j] = 1.0 / params[_JS, i]
-        inv[4, j] = 1.0 / params[_MH, i]
-        inv[5, j] = 1.0 / params[_TAU, i]
+        r = _reciprocals(params, i)
+        for k in range(6):
+            inv[k, j] = r[k]
     for sub in range(n_sub):
         w = _herm_weights(herm, sub)
         for j in range(m):
