@@ -110,9 +110,15 @@ def test_a_failing_trial_is_recorded_and_the_others_run(tmp_path):
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--no-progress"]) == 1  # the errored ones re-run
 
 
-@pytest.mark.parametrize("name", ["smoke", "standard"])
+@pytest.mark.parametrize("name", ["smoke", "short", "standard"])
 def test_shipped_sweep_files_plan(name):
     spec = sweep.load_sweep(ROOT / "train" / "sweeps" / f"{name}.yaml")
     trials = sweep.plan_trials(spec)
     sweep._check_overrides(trials)
-    assert len(trials) == {"smoke": 4, "standard": 4 * 5 * 5 + 6 * 5}[name]
+    assert len(trials) == {"smoke": 4, "short": 4 * 5 * 5 + 6 * 5, "standard": 4 * 5 * 5 + 6 * 5}[name]
+
+
+def test_tasks_option_refuses_a_task_the_file_lacks(tmp_path, capsys):
+    assert main(["sweep", str(SMOKE), "--out", str(tmp_path / "o"), "--tasks", "PaperSeatX"]) == 2
+    err = capsys.readouterr().err
+    assert "PaperSeatX" in err and "not tasks of" in err and not (tmp_path / "o").exists()

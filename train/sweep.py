@@ -363,8 +363,13 @@ def _fmt_eta(s: float) -> str:
 
 def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: str | None = None,
               overwrite: bool = False, num_cpus: int | None = None, stop_after: int | None = None,
-              progress: bool = True, shutdown: bool = True) -> dict[str, Any]:
+              progress: bool = True, shutdown: bool = True,
+              tasks: Sequence[str] | None = None) -> dict[str, Any]:
     """Run (or resume) a sweep; returns ``{"done", "failed", "skipped", "results": path}``.
+
+    ``tasks``: run only the trials of these tasks of the file (a part of the sweep, e.g. one
+    machine's share or the tasks ready so far); a later call with other tasks, or none, adds the
+    rest to the same ``OUT``.
 
     ``stop_after``: stop the sweep after that many trials of this call finished (as an
     interruption would; the next call resumes).
@@ -375,6 +380,12 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
     spec_path = Path(spec_path)
     spec = load_sweep(spec_path)
     trials = plan_trials(spec)
+    if tasks is not None:
+        unknown = sorted(set(tasks) - set(spec["tasks"]))
+        if unknown:
+            raise SweepError(f"--tasks {unknown}: not tasks of {spec_path.name}; its tasks: {spec['tasks']}")
+        spec = {**spec, "tasks": [t for t in spec["tasks"] if t in tasks]}
+        trials = [t for t in trials if t["task"] in tasks]
     _check_overrides(trials)
     out = Path(out).resolve()
     wipe = _check_out(spec_path, out, overwrite)
@@ -462,6 +473,8 @@ def _parser() -> argparse.ArgumentParser:
                     "(default: start a local Ray on this machine)")
     ap.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray (default: all); one per trial")
     ap.add_argument("--overwrite", action="store_true", help="replace a --out that holds another sweep")
+    ap.add_argument("--tasks", nargs="+", default=None, metavar="TASK",
+                    help="run only these tasks of the file (a later run adds the others to the same --out)")
     ap.add_argument("--no-progress", action="store_true")
     return ap
 
@@ -474,7 +487,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         res = run_sweep(args.file, args.out, address=args.address, overwrite=args.overwrite, num_cpus=args.num_cpus,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, tasks=args.tasks)
     except SweepError as exc:
         print(f"seat-env sweep: error: {exc}", file=sys.stderr)
         return 2
