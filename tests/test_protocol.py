@@ -50,6 +50,16 @@ def test_early_termination_fails_and_cells_must_match():
         P.task_score([_rec(50.0)], REF)
 
 
+def test_an_episode_that_ended_before_the_metric_window_fails_and_a_nan_elsewhere_is_an_error():
+    # a policy that blows the state up at once: terminated, its metrics undefined (NaN)
+    early = [_rec(50.0, terminated=True, tracking_rms=math.nan, awk_rms=math.nan), _rec(70.0), _rec(100.0)]
+    res = P.task_score(early, REF)
+    assert res["failed"] and res["score"] == 0.0
+    assert res["ratios"]["tracking_rms"] is None and res["ratios"]["peak_force"] == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="'tracking_rms' of cell 50.0: the policy's value is nan"):
+        P.task_score([_rec(50.0, tracking_rms=math.nan), _rec(70.0), _rec(100.0)], REF)
+
+
 def test_protocol_seeds_are_disjoint_from_training_and_compare():
     from train.compare import EVAL_SEEDS
     from train.training import EVAL_SEED_MAX

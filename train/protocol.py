@@ -191,19 +191,26 @@ def task_score(records: Sequence[Mapping[str, Any]], reference: Sequence[Mapping
     if missing:
         raise ValueError(f"policy and reference cover different cells (seat masses {missing})")
     lo, hi = -math.log(DEGRADATION_FLOOR), math.log(IMPROVEMENT_CAP)
+    failed = any(c["failed"] for c in pol.values())
     clipped, logs = [], {k: [] for k in SCORE_METRICS}
     for key in pol:
         for k in SCORE_METRICS:
             p, q = pol[key]["metrics"][k], ref[key]["metrics"][k]
-            if not (math.isfinite(p) and math.isfinite(q)) or q <= 0:
-                raise ValueError(f"metric {k!r} of cell {key!r}: need finite values and a positive reference, "
-                                 f"got {p!r} (policy) and {q!r} (reference)")
+            if not math.isfinite(q) or q <= 0:
+                raise ValueError(f"metric {k!r} of cell {key!r}: the reference needs a finite positive value, got {q!r}")
+            if not math.isfinite(p):
+                if failed:  # an episode that ended before the metric's window has none; the score is 0 anyway
+                    logs[k].append(math.nan)
+                    continue
+                raise ValueError(f"metric {k!r} of cell {key!r}: the policy's value is {p!r} in episodes that ran "
+                                 f"to the end")
             lr = math.inf if p <= 0 else math.log(q / p)
             logs[k].append(lr)
             clipped.append(min(max(lr, lo), hi))
-    failed = any(c["failed"] for c in pol.values())
     log_score = -math.inf if failed else float(np.mean(clipped))
-    ratios = {k: float(math.exp(np.mean(v))) if all(math.isfinite(x) for x in v) else math.inf
+    # R_k: inf where the policy's metric is 0 in some cell, None where a failed episode left it undefined
+    ratios = {k: None if any(math.isnan(x) for x in v) else
+              (float(math.exp(np.mean(v))) if all(math.isfinite(x) for x in v) else math.inf)
               for k, v in logs.items()}
     rets = [c["return"] for c in pol.values()]
     return {"score": math.exp(log_score), "log_score": log_score, "ratios": ratios, "failed": failed,

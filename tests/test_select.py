@@ -1,0 +1,57 @@
+"""train.select: the pick is made on the validation scores, and the sidecar states the distribution."""
+
+import json
+
+import numpy as np
+import pytest
+
+from train import select as S
+from train.sweep import _slug
+
+
+def _sweep(tmp_path, test_scores):
+    out = tmp_path / "sweep"
+    lines = []
+    for seed, score in enumerate(test_scores):
+        trial = f"ppo_residual/TruckSeat/s{seed}"
+        d = out / "trials" / _slug(trial) / "train"
+        d.mkdir(parents=True)
+        (d / "best_model.zip").write_bytes(f"model {seed}".encode())
+        (d / "best_model_vecnormalize.npz").write_bytes(f"norm {seed}".encode())
+        (d / "best_model.json").write_text(json.dumps({"algo": "PPO", "seed": seed}))
+        lines.append({"status": "ok", "trial": trial, "algorithm": "ppo_residual", "variant": "default",
+                      "task": "TruckSeat", "seed": seed, "budget": 50000, "score": score, "failed": False,
+                      "ratios": {"tracking_rms": score}, "config": {}, "versions": {}, "wall_time_s": 1.0})
+    (out / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
+    return out
+
+
+def test_the_pick_is_the_best_validation_run_not_the_best_test_run(tmp_path):
+    out = _sweep(tmp_path, [1.2, 0.9, 1.0])
+    # validation scores (cached as validation_scores stores them): seed 1 is best on validation,
+    # seed 0 on test; the pick must be seed 1
+    cache = {"reference/TruckSeat/validation": {"70.0": {}}}
+    for seed, v in enumerate([0.95, 1.05, 1.05]):
+        cache[f"ppo_residual/TruckSeat/s{seed}/validation"] = {"score": v, "ratios": {}, "failed": False}
+    (out / S.SELECTION).write_text(json.dumps(cache))
+    rows = S.validation_scores(out, "ppo_residual", "TruckSeat", progress=False)
+    assert [r["seed"] for r in rows] == [0, 1, 2]
+    assert S.select(rows)["seed"] == 1  # ties go to the lower seed
+    agents = tmp_path / "agents"
+    S.ship(out, "TruckSeat", "ppo_residual", rows, agent_dir=agents)
+    assert (agents / "TruckSeat.zip").read_bytes() == b"model 1"
+    assert (agents / "TruckSeat_vecnormalize.npz").read_bytes() == b"norm 1"
+    meta = json.loads((agents / "TruckSeat.json").read_text())
+    sel = meta["selection"]
+    assert sel["chosen_seed"] == 1 and sel["test_score_of_chosen"] == 0.9
+    assert [r["test_score"] for r in sel["per_seed"]] == [1.2, 0.9, 1.0]
+    iqm, lo, hi = sel["test_score_across_seeds"]["IQM"]
+    assert lo <= iqm <= hi and iqm == pytest.approx(np.mean([1.2, 0.9, 1.0]), abs=0.15)
+    assert meta["algo"] == "PPO" and meta["sweep"]["trial"] == "ppo_residual/TruckSeat/s1"
+
+
+def test_no_runs_is_an_error_naming_them(tmp_path):
+    out = _sweep(tmp_path, [1.0])
+    with pytest.raises(ValueError, match="no finished 'sac' runs on 'TruckSeat'"):
+        S.validation_scores(out, "sac", "TruckSeat", progress=False)
+    assert S.main([str(out), "--algorithm", "sac", "--tasks", "TruckSeat"]) == 2

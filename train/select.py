@@ -1,0 +1,151 @@
+"""``python -m train.select DIR``: pick a sweep's model per task on the validation seeds, and ship it.
+
+The protocol (docs/protocol.md) keeps two held-out splits: choices are made on ``validation``,
+results are reported on ``test``. A sweep (``seat-env sweep``) scores every trial on its file's
+split (``test`` for the published sweeps); this picks, among the training seeds of one algorithm
+on one task, the run whose model scores best on the **validation** seeds, and with ``--ship``
+copies it into ``train/agents/<task>.*`` (a ``learned:<task>`` policy) with a sidecar that states
+the across-seed distribution it was drawn from: every seed's validation and test score, the
+test scores' IQM with its 95 % stratified-bootstrap CI, and the chosen run's test score and
+per-metric ratios. The test scores are read from the sweep's own results; nothing is chosen on them.
+
+    python -m train.select runs/short --algorithm ppo_residual --ship
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from . import protocol
+from .agents import AGENT_DIR
+from .atomic import atomic_write_text
+from .sweep import _slug, read_results
+
+__all__ = ["validation_scores", "select", "ship", "main"]
+
+SELECTION = "selection.json"
+
+
+def _runs(out: Path, algorithm: str, task: str) -> list[dict[str, Any]]:
+    runs = [r for r in read_results(out) if r.get("status") == "ok" and r["algorithm"] == algorithm
+            and r["task"] == task and r.get("variant") in (None, "default") and r.get("seed") is not None]
+    return sorted(runs, key=lambda r: r["seed"])
+
+
+def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool = True) -> list[dict[str, Any]]:
+    """Every training seed's run of ``algorithm`` on ``task`` in sweep ``out``, scored on the validation seeds.
+
+    Returns ``[{"trial", "seed", "model", "validation_score", "validation_ratios", "test_score",
+    "test_ratios"}]`` by seed. The scores of a finished call are kept in ``out/selection.json`` and
+    reused (a re-run evaluates only what is new).
+    """
+    out = Path(out)
+    runs = _runs(out, algorithm, task)
+    if not runs:
+        raise ValueError(f"{out}: no finished {algorithm!r} runs on {task!r} in {out / 'results.jsonl'}")
+    store = out / SELECTION
+    cache = json.loads(store.read_text(encoding="utf-8")) if store.is_file() else {}
+    ref_key = f"reference/{task}/validation"
+    if ref_key not in cache:
+        if progress:
+            print(f"[select] {task}: {protocol.REFERENCE} on the validation seeds", file=sys.stderr, flush=True)
+        recs = protocol.evaluate_task(task, protocol.REFERENCE, "validation")
+        cache[ref_key] = {("null" if k is None else str(k)): v for k, v in protocol.cell_means(recs).items()}
+        atomic_write_text(store, json.dumps(cache, indent=1, default=float))
+    ref = {(None if k == "null" else float(k)): v for k, v in cache[ref_key].items()}
+    rows = []
+    for r in runs:
+        model = out / "trials" / _slug(r["trial"]) / "train" / "best_model.zip"
+        key = f"{r['trial']}/validation"
+        if key not in cache:
+            if progress:
+                print(f"[select] {r['trial']}: validation seeds", file=sys.stderr, flush=True)
+            algo = str(json.loads(model.with_suffix(".json").read_text(encoding="utf-8"))["algo"])
+            recs = protocol.evaluate_task(task, f"sb3:{model}", "validation", algo=algo, policy_name=r["trial"])
+            sc = protocol.task_score(recs, ref)
+            cache[key] = {"score": sc["score"], "ratios": sc["ratios"], "failed": sc["failed"]}
+            atomic_write_text(store, json.dumps(cache, indent=1, default=float))
+        v = cache[key]
+        rows.append({"trial": r["trial"], "seed": r["seed"], "model": str(model), "validation_score": v["score"],
+                     "validation_ratios": v["ratios"], "test_score": r["score"], "test_ratios": r["ratios"],
+                     "test_failed": r["failed"]})
+    return rows
+
+
+def select(rows: Sequence[Mapping[str, Any]]) -> Mapping[str, Any]:
+    """The row with the best validation score (the lowest seed among equals)."""
+    return max(rows, key=lambda r: (r["validation_score"], -r["seed"]))
+
+
+def ship(out: str | Path, task: str, algorithm: str, rows: Sequence[Mapping[str, Any]],
+         agent_dir: str | Path = AGENT_DIR, command: str | None = None) -> Path:
+    """Copy the selected run's model into ``agent_dir/<task>.*`` with the selection in its sidecar."""
+    out, agent_dir = Path(out), Path(agent_dir)
+    best = select(rows)
+    src = Path(best["model"])
+    test = np.array([r["test_score"] for r in rows], dtype=float)
+    est = protocol.interval_estimates({algorithm: [test]})[algorithm]
+    meta = json.loads(src.with_suffix(".json").read_text(encoding="utf-8"))
+    sweep_rec = next(r for r in read_results(out) if r["trial"] == best["trial"])
+    meta.update({
+        "name": task,
+        "command": command or f"python -m train.select {out} --algorithm {algorithm} --tasks {task} --ship",
+        "sweep": {"dir": str(out), "trial": best["trial"], "algorithm": algorithm, "budget": sweep_rec["budget"],
+                  "config": sweep_rec.get("config"), "versions": sweep_rec.get("versions"),
+                  "wall_time_s": sweep_rec.get("wall_time_s")},
+        "selection": {
+            "rule": "best protocol score on the validation seeds (train.protocol.SEED_BASE['validation'] + j) "
+                    "among the training seeds; test seeds never used for the choice",
+            "chosen_seed": best["seed"],
+            "per_seed": [{k: r[k] for k in ("seed", "validation_score", "test_score", "test_failed")} for r in rows],
+            "test_score_of_chosen": best["test_score"], "test_ratios_of_chosen": best["test_ratios"],
+            "test_score_across_seeds": {name: list(v) for name, v in est.items()},
+            "note": "the across-seed test distribution is what this method gives; the chosen run is one draw of it",
+        },
+    })
+    agent_dir.mkdir(parents=True, exist_ok=True)
+    dst = agent_dir / f"{task}.zip"
+    shutil.copyfile(src, dst)
+    norm = src.with_name(src.stem + "_vecnormalize.npz")
+    dst_norm = agent_dir / f"{task}_vecnormalize.npz"
+    if norm.is_file():
+        shutil.copyfile(norm, dst_norm)
+    elif dst_norm.exists():
+        dst_norm.unlink()
+    atomic_write_text(agent_dir / f"{task}.json", json.dumps(meta, indent=1, default=float) + "\n")
+    return dst
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m train.select", description=__doc__.splitlines()[0])
+    ap.add_argument("dir", metavar="DIR", help="a sweep's --out")
+    ap.add_argument("--algorithm", default="ppo_residual")
+    ap.add_argument("--tasks", nargs="+", default=None, metavar="TASK")
+    ap.add_argument("--ship", action="store_true", help="copy each task's pick into train/agents/<task>.*")
+    args = ap.parse_args(argv)
+    out = Path(args.dir)
+    tasks = args.tasks or sorted({r["task"] for r in read_results(out) if r.get("algorithm") == args.algorithm},
+                                 key=list(protocol.OFFICIAL_TASKS).index)
+    for task in tasks:
+        try:
+            rows = validation_scores(out, args.algorithm, task)
+        except ValueError as exc:
+            print(f"train.select: error: {exc}", file=sys.stderr)
+            return 2
+        best = select(rows)
+        print(f"{task}: " + ", ".join(f"s{r['seed']} val {r['validation_score']:.3f} / test {r['test_score']:.3f}"
+                                      for r in rows) + f"  -> seed {best['seed']}")
+        if args.ship:
+            print(f"  shipped {ship(out, task, args.algorithm, rows)}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
