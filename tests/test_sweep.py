@@ -122,3 +122,14 @@ def test_tasks_option_refuses_a_task_the_file_lacks(tmp_path, capsys):
     assert main(["sweep", str(SMOKE), "--out", str(tmp_path / "o"), "--tasks", "PaperSeatX"]) == 2
     err = capsys.readouterr().err
     assert "PaperSeatX" in err and "not tasks of" in err and not (tmp_path / "o").exists()
+
+
+def test_run_order_puts_references_first_then_seed_by_seed():
+    spec = sweep.load_sweep(ROOT / "train" / "sweeps" / "short.yaml")
+    order = sweep.run_order(sweep.plan_trials(spec))
+    kinds = [t["kind"] for t in order]
+    assert kinds == sorted(kinds, key=lambda k: k != "reference") and kinds.count("reference") == 6 * 5
+    seeds = [t["seed"] for t in order if t["kind"] == "learned"]
+    assert seeds == sorted(seeds)
+    first = [t["trial"] for t in order if t["kind"] == "learned"][:4 * 5]  # seed 0 of every algorithm x task
+    assert len({t.split("/")[0] for t in first}) == 4 and len({t.split("/")[1] for t in first}) == 5

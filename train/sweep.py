@@ -186,6 +186,13 @@ def plan_trials(spec: Mapping[str, Any]) -> list[dict[str, Any]]:
     return trials
 
 
+def run_order(trials: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+    """The order trials start in: reference policies first (cheap, and every report needs them),
+    then seed by seed in the file's order, so a sweep cut short holds every algorithm and task on
+    the same training seeds."""
+    return sorted(trials, key=lambda t: (t["kind"] != "reference", -1 if t["seed"] is None else t["seed"]))
+
+
 def _check_overrides(trials: Sequence[Mapping[str, Any]]) -> None:
     """Every training config must merge and pass train.training's checks before any trial starts."""
     from .training import DEFAULTS, _check_config, apply_overrides, merge_config
@@ -393,7 +400,7 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
     try:
         _prepare_out(spec_path, out, wipe)
         finished = {r["trial"] for r in read_results(out) if r.get("status") == "ok"}
-        todo = [t for t in trials if t["trial"] not in finished]
+        todo = run_order([t for t in trials if t["trial"] not in finished])
         reference = _reference_means(spec, out)
         results_path = out / RESULTS
         counts = {"done": 0, "failed": 0, "skipped": len(trials) - len(todo)}
