@@ -122,6 +122,9 @@ def test_tasks_option_refuses_a_task_the_file_lacks(tmp_path, capsys):
     assert main(["sweep", str(SMOKE), "--out", str(tmp_path / "o"), "--tasks", "PaperSeatX"]) == 2
     err = capsys.readouterr().err
     assert "PaperSeatX" in err and "not tasks of" in err and not (tmp_path / "o").exists()
+    assert main(["sweep", str(SMOKE), "--out", str(tmp_path / "o"), "--algorithms", "sac"]) == 2
+    err = capsys.readouterr().err
+    assert "'sac'" in err and "not algorithms of" in err and not (tmp_path / "o").exists()
 
 
 def test_run_order_puts_references_first_then_seed_by_seed():

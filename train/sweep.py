@@ -371,12 +371,12 @@ def _fmt_eta(s: float) -> str:
 def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: str | None = None,
               overwrite: bool = False, num_cpus: int | None = None, stop_after: int | None = None,
               progress: bool = True, shutdown: bool = True,
-              tasks: Sequence[str] | None = None) -> dict[str, Any]:
+              tasks: Sequence[str] | None = None, algorithms: Sequence[str] | None = None) -> dict[str, Any]:
     """Run (or resume) a sweep; returns ``{"done", "failed", "skipped", "results": path}``.
 
-    ``tasks``: run only the trials of these tasks of the file (a part of the sweep, e.g. one
-    machine's share or the tasks ready so far); a later call with other tasks, or none, adds the
-    rest to the same ``OUT``.
+    ``tasks`` / ``algorithms``: run only the trials of these tasks / algorithms (entry names) of
+    the file — a part of the sweep, e.g. one machine's share, the tasks ready so far or the
+    method that matters first; a later call with others, or none, adds the rest to the same ``OUT``.
 
     ``stop_after``: stop the sweep after that many trials of this call finished (as an
     interruption would; the next call resumes).
@@ -393,6 +393,12 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
             raise SweepError(f"--tasks {unknown}: not tasks of {spec_path.name}; its tasks: {spec['tasks']}")
         spec = {**spec, "tasks": [t for t in spec["tasks"] if t in tasks]}
         trials = [t for t in trials if t["task"] in tasks]
+    if algorithms is not None:
+        names = [e["name"] for e in spec["algorithms"]]
+        unknown = sorted(set(algorithms) - set(names))
+        if unknown:
+            raise SweepError(f"--algorithms {unknown}: not algorithms of {spec_path.name}; its algorithms: {names}")
+        trials = [t for t in trials if t["algorithm"] in algorithms]
     _check_overrides(trials)
     out = Path(out).resolve()
     wipe = _check_out(spec_path, out, overwrite)
@@ -482,6 +488,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--overwrite", action="store_true", help="replace a --out that holds another sweep")
     ap.add_argument("--tasks", nargs="+", default=None, metavar="TASK",
                     help="run only these tasks of the file (a later run adds the others to the same --out)")
+    ap.add_argument("--algorithms", nargs="+", default=None, metavar="NAME",
+                    help="run only these algorithms (entry names) of the file, likewise")
     ap.add_argument("--no-progress", action="store_true")
     return ap
 
@@ -494,7 +502,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         res = run_sweep(args.file, args.out, address=args.address, overwrite=args.overwrite, num_cpus=args.num_cpus,
-                        progress=not args.no_progress, tasks=args.tasks)
+                        progress=not args.no_progress, tasks=args.tasks,
+                        algorithms=args.algorithms)
     except SweepError as exc:
         print(f"seat-env sweep: error: {exc}", file=sys.stderr)
         return 2
