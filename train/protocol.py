@@ -342,14 +342,17 @@ def spearman(x: Sequence[float], y: Sequence[float]) -> float:
 
 # --------------------------------------------------------------------------- reward alignment
 def reward_alignment(task: str, split: str = "validation", policies: Sequence[tuple[str, str, dict]]
-                     = ALIGNMENT_POLICIES, env_id: str | None = None, records: Sequence[Mapping[str, Any]] | None = None
-                     ) -> dict[str, Any]:
+                     = ALIGNMENT_POLICIES, env_id: str | None = None, records: Sequence[Mapping[str, Any]] | None = None,
+                     reward_weights: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Spearman's rank correlation between the mean episode return and the score over ``policies``.
 
     Every policy runs the protocol's episodes of ``task`` (``env_id`` overrides the official
     version, e.g. to check a ``-v0`` reward) on the ``split`` seeds; ``records`` (optional) are
-    earlier records of the same runs, looked up by policy label. Returns ``{"task", "env_id",
-    "spearman", "rows": [{"policy", "return", "score", "ratios", "failed"}]}``.
+    earlier records of the same runs, looked up by policy label. ``reward_weights`` (a dict of
+    :class:`~seat_env.envs.RewardWeights` fields, merged over the version's) tries a candidate
+    reward without registering it; the dynamics, and so the score, do not depend on it. Returns
+    ``{"task", "env_id", "reward_weights", "spearman", "rows": [{"policy", "return", "score",
+    "ratios", "failed"}]}``.
     """
     tid = env_id or task_id(task)
     name = _task_name(task)
@@ -360,7 +363,9 @@ def reward_alignment(task: str, split: str = "validation", policies: Sequence[tu
     runs = {}
     for label, base, kw in policies:
         if label not in have:
-            have[label] = evaluate_task(name, base, split, policy_kwargs=kw, policy_name=label, env_id=tid)
+            have[label] = evaluate_task(name, base, split, policy_kwargs=kw, policy_name=label, env_id=tid,
+                                        env_kwargs=None if reward_weights is None
+                                        else {"reward_weights": dict(reward_weights)})
         runs[label] = have[label]
     ref = cell_means(runs[REFERENCE])
     rows = []
@@ -369,12 +374,14 @@ def reward_alignment(task: str, split: str = "validation", policies: Sequence[tu
         rows.append({"policy": label, "return": sc["return"], "score": sc["score"], "ratios": sc["ratios"],
                      "failed": sc["failed"]})
     rho = spearman([r["return"] for r in rows], [r["score"] for r in rows])
-    return {"task": name, "env_id": tid, "split": split, "spearman": rho, "rows": rows,
+    return {"task": name, "env_id": tid, "split": split, "reward_weights": None if reward_weights is None
+            else dict(reward_weights), "spearman": rho, "rows": rows,
             "records": [r for label in runs for r in runs[label]]}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m train.protocol alignment [--tasks ...] [--version N] [--out FILE.json]``: the check's table."""
+    """``python -m train.protocol alignment [--tasks ...] [--version N] [--reward-weights JSON]
+    [--out FILE.json]``: the check's table."""
     import argparse
     import json
 
@@ -385,15 +392,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--tasks", nargs="+", default=list(OFFICIAL_TASKS), metavar="TASK")
     ap.add_argument("--version", type=int, default=None, help="check SeatEnv/<task>-v<N> instead of the official id")
     ap.add_argument("--split", choices=list(SPLITS), default="validation")
+    ap.add_argument("--reward-weights", default=None, metavar="JSON",
+                    help='a candidate reward, RewardWeights fields over the version\'s, e.g. '
+                         '\'{"chattering_signal": "force", "chattering_floor": 0.01}\'')
     ap.add_argument("--out", default=None, metavar="FILE.json")
     args = ap.parse_args(argv)
+    weights = None
+    if args.reward_weights is not None:
+        try:
+            weights = json.loads(args.reward_weights)
+        except json.JSONDecodeError as exc:
+            ap.error(f"--reward-weights: not JSON ({exc}): {args.reward_weights!r}")
+        if not isinstance(weights, dict):
+            ap.error(f"--reward-weights: must be a JSON object of RewardWeights fields, got {args.reward_weights!r}")
     results = []
     for task in args.tasks:
         tid = None if args.version is None else f"SeatEnv/{_task_name(task)}-v{args.version}"
-        res = reward_alignment(task, split=args.split, env_id=tid)
+        res = reward_alignment(task, split=args.split, env_id=tid, reward_weights=weights)
         results.append(res)
-        print(f"{res['env_id']}: Spearman(return, score) = {res['spearman']:.3f} over {len(res['rows'])} policies",
-              flush=True)
+        extra = "" if weights is None else f" with reward_weights {weights}"
+        print(f"{res['env_id']}{extra}: Spearman(return, score) = {res['spearman']:.3f} over "
+              f"{len(res['rows'])} policies", flush=True)
         if args.out:
             with open(args.out, "w", encoding="utf-8") as fh:
                 json.dump(to_jsonable(results), fh)

@@ -6,8 +6,9 @@ other excitations are sampled by Python into the ``knots1`` rows first; under th
 the physics kernel also evaluates it at every integrator stage), the physics kernel
 (:func:`seat_env.dynamics.truck._step_block` or :func:`seat_env.dynamics.seat_only._seat_block`,
 the same code ``truck_step`` / ``seat_only_step`` run), the reference, the causal Wk comfort
-filter of the reward, reward / termination / observation / info, and the streaming episode
-metrics (:func:`seat_env.metrics._kernels.accumulate_range`). Numba's argument dispatch costs
+filter of the reward (and its chattering high-pass when the chattering term is on the force),
+reward / termination / observation / info, and the streaming episode metrics
+(:func:`seat_env.metrics._kernels.accumulate_range`). Numba's argument dispatch costs
 ~0.1 µs per array, so everything lives in nine arrays:
 
 * ``W`` (rows, N) float64 — every per-env mutable quantity, one row each;
@@ -79,6 +80,8 @@ _C = index(CONSTS)
                     "m_has_supply", "m_nsec_w", "m_nsec_hp", "tire_contact", "reward_log", "floor_tracking",
                     "floor_comfort", "floor_chattering", "floor_effort", "off_sos_c", "off_herm", "off_obs_scale",
                     "off_obs_source", "off_obs_noise", "off_m_sos_w", "off_m_sos_hp"))
+# the reward's chattering high-pass (RewardWeights.chattering_signal == "force")
+C_NSEC_CH, C_OFF_SOS_CH, C_ROW_CH = _C["nsec_ch"], _C["off_sos_ch"], _C["row_chatter"]
 _S = index(TRUCK_STATE_NAMES)
 S_XH, S_VH, S_PL, S_XV = (_S[k] for k in ("x_h", "xdot_h", "load_pressure", "spool_position"))
 _O = index(TRUCK_OUTPUT_NAMES)
@@ -203,7 +206,10 @@ def _finish_env(truck, i, W, C, state, out, knots0, knots1, cmd, action, info, a
     x_hd = info[R_XHD, i]
     stroke = x_h - floor_pos
     err = x_h - x_hd
+    # chattering signal: the action increment, or the high-passed force over its limit (the
+    # filter's output sits in the cost_chattering row until this env's cost overwrites it)
     da = action[i] - W[W_PREV, i]
+    ch = info[R_CCH, i] / C[C_FORCE_LIMIT] if C[C_NSEC_CH] != 0.0 else da
     aw = a_wk[i]
     fr = force / C[C_FORCE_LIMIT]
     log_form = C[C_REWARD_LOG] != 0.0
@@ -212,7 +218,7 @@ def _finish_env(truck, i, W, C, state, out, knots0, knots1, cmd, action, info, a
         ct = C[C_W_TRACK] * math.log1p(e * e)
         q = aw / C[C_FLOOR_COMFORT]
         cc = C[C_W_COMFORT] * math.log1p(q * q)
-        q = da / C[C_FLOOR_CHATTER]
+        q = ch / C[C_FLOOR_CHATTER]
         cch = C[C_W_CHATTER] * math.log1p(q * q)
         q = fr / C[C_FLOOR_EFFORT]
         ce = C[C_W_EFFORT] * math.log1p(q * q)
@@ -220,7 +226,7 @@ def _finish_env(truck, i, W, C, state, out, knots0, knots1, cmd, action, info, a
         e = err / 0.01
         ct = C[C_W_TRACK] * (e * e)
         cc = C[C_W_COMFORT] * (aw * aw)
-        cch = C[C_W_CHATTER] * da * da
+        cch = C[C_W_CHATTER] * ch * ch
         ce = C[C_W_EFFORT] * (fr * fr)
     cost = ct + cc + cch + ce
     max_cost = C[C_MAX_COST]
@@ -331,6 +337,15 @@ def _end_block(truck, W, C, action, obs, info, noise, E, Z, lo, hi, state, knots
     # reward's causal Wk comfort filter on the seat acceleration (into the cost_comfort row)
     a_wk = info[R_CC]
     sos_filter_range(sos_c, W[r_zc:r_zc + 2 * nsec_c].reshape(-1), n, out[0], a_wk, lo, hi)
+    # reward's causal chattering high-pass on the actuator force (into the cost_chattering row):
+    # the chattering-energy metric's Butterworth filter, only when the reward's term is on the force
+    nsec_ch = int(C[C_NSEC_CH])
+    if nsec_ch > 0:
+        r_ch = int(C[C_ROW_CH])
+        sos_ch = C[int(C[C_OFF_SOS_CH]):int(C[C_OFF_SOS_CH]) + nsec_ch * 6].reshape((nsec_ch, 6))
+        # the force _measure reports: the truck's actuator output, the seat-only model's command
+        force = out[O_FORCE] if truck else cmd
+        sos_filter_range(sos_ch, W[r_ch:r_ch + 2 * nsec_ch].reshape(-1), n, force, info[R_CCH], lo, hi)
 
     # reference x_hd (into its info row; rate and acceleration into scratch rows) and the
     # sweep frequency, in vectorisable loops

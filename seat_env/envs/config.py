@@ -26,8 +26,10 @@ from ..params import ModelParams
 from ..road import EXCITATIONS, REFERENCES, make_excitation, make_reference
 
 __all__ = ["TaskConfig", "TASK_DEFAULTS", "TASK_VERSIONS", "RewardWeights", "SensorNoise", "make_config", "MAX_REWARD_WEIGHT",
-           "MAX_SUBSTEPS", "MAX_CONTROL_PERIOD", "MAX_EPISODE_DURATION"]
+           "CHATTERING_SIGNALS", "MAX_SUBSTEPS", "MAX_CONTROL_PERIOD", "MAX_EPISODE_DURATION"]
 
+#: What the reward's chattering term may see (``RewardWeights.chattering_signal``).
+CHATTERING_SIGNALS = ("action", "force")
 #: Largest reward weight: a weight times the largest squared term a physical state gives (a
 #: 1 m tracking error is (1 m / 0.01 m)² = 10⁴) stays far below the float64 range, so no cost
 #: can reach ``inf``.
@@ -140,6 +142,15 @@ class RewardWeights:
     * ``a_wk``: the seat acceleration through the causal ISO 2631-1 ``W_k`` filter (m/s²);
     * ``Δa``: change of the normalised action since the previous step (chattering);
     * ``F/F_max``: actuator force over its limit (effort).
+
+    ``chattering_signal`` picks what the chattering term sees: ``"action"`` (default, every
+    ``-v0`` and the ``-v1`` ids of PaperSeat and TruckSeat) the action increment ``Δa`` as above;
+    ``"force"`` the high-passed actuator force ``F_hp/F_max`` in its place (``w_ch (F_hp/F_max)²``
+    in the exp form, ``w_ch ln(1 + (F_hp/F_max/f_ch0)²)`` in the log form, ``f_ch0 =
+    chattering_floor`` then a fraction of the force limit), where ``F_hp`` is the force through
+    the causal Butterworth high-pass of the chattering-energy metric (order
+    ``seat_env.metrics.CHATTER_FILTER_ORDER`` = 4 at ``chattering_cutoff_hz``, started at rest at
+    reset; docs/metrics.md): the power the score's chattering metric measures.
     """
 
     tracking: float = 1.0
@@ -151,15 +162,21 @@ class RewardWeights:
     tracking_floor: float = 1e-5
     #: m/s²: the accelerometer noise of :class:`SensorNoise`.
     comfort_floor: float = 0.05
-    #: action increment per control period (0.3 % of the range).
+    #: in the chattering signal's unit: an action increment per control period (0.3 % of the
+    #: range) under ``chattering_signal="action"``, a fraction of the force limit under ``"force"``.
     chattering_floor: float = 3e-3
     #: fraction of the force limit (10 %).
     effort_floor: float = 0.1
+    #: what the chattering term penalises: ``"action"`` (the increment Δa) or ``"force"`` (the
+    #: actuator force above ``chattering_cutoff_hz``, as the chattering-energy metric).
+    chattering_signal: str = "action"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "form", _choice("reward_weights.form", self.form, ("exp", "log")))
+        object.__setattr__(self, "chattering_signal", _choice("reward_weights.chattering_signal",
+                                                              self.chattering_signal, CHATTERING_SIGNALS))
         for f in dataclasses.fields(self):
-            if f.name == "form":
+            if f.name in ("form", "chattering_signal"):
                 continue
             floor = f.name.endswith("_floor")  # a floor divides: > 0; a weight multiplies: bounded
             v = _real(f"reward_weights.{f.name}", getattr(self, f.name), 0.0, strict=floor,

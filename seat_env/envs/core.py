@@ -18,8 +18,8 @@ import numpy as np
 from .._views import ViewOwner
 from ..dynamics.common import stage_hermite_table
 from ..dynamics.truck import SMALL_BATCH
-from ..metrics import EpisodeMetricsAccumulator
-from ..metrics.weighting import weighting_sos
+from ..metrics import CHATTER_FILTER_ORDER, EpisodeMetricsAccumulator
+from ..metrics.weighting import butter_highpass_sos, weighting_sos
 from ..params import RANDOMIZATION, ModelParams, pack_seat_only, pack_truck, randomization_bounds, sample_params
 from ..road import make_excitation, make_reference
 from .._jit import COMPILE_SECONDS, COMPILE_SECONDS_VECTOR_TRUCK, announce_compile
@@ -73,7 +73,7 @@ class SeatSimulation(ViewOwner):
     """
 
     _VIEWS = ("t", "steps", "prev_action", "floor_accel", "_noise_pos", "state", "knots", "_knots_end", "out",
-              "_comfort_state", "delay", "_E", "_Z", "_info_one", "obs_one", "_args_one", "_step_one")
+              "_comfort_state", "_chatter_state", "delay", "_E", "_Z", "_info_one", "obs_one", "_args_one", "_step_one")
 
     def __init__(self, config: TaskConfig, n_envs: int = 1):
         if isinstance(n_envs, (bool, np.bool_)) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
@@ -129,13 +129,17 @@ class SeatSimulation(ViewOwner):
         """Allocate the per-env rows ``W`` and the constants ``C`` of the fused step (``_shell``)."""
         cfg, n = self.config, self.n
         sos_c = weighting_sos("Wk", 1.0 / self.dt)  # the reward's causal comfort filter
-        self._blocks, w_rows = w_layout(cfg.model, sos_c.shape[0], cfg.action_delay)
+        w = cfg.reward_weights
+        # the reward's chattering high-pass: the chattering-energy metric's filter (same cutoff and
+        # order, docs/metrics.md), run only when the chattering term is on the force
+        sos_ch = (butter_highpass_sos(cfg.chattering_cutoff_hz, 1.0 / self.dt, CHATTER_FILTER_ORDER)
+                  if w.chattering_signal == "force" else np.zeros((0, 6)))
+        self._blocks, w_rows = w_layout(cfg.model, sos_c.shape[0], cfg.action_delay, sos_ch.shape[0])
         self.W = np.zeros((self._blocks["delay"][1], n))
 
         spec = self.metrics.kernel_spec(stroke=True, hydraulics=self.truck, tires=self.truck)
         exc = self.excitation.kernel_spec()
         b_ref, w_ref = self.reference.kernel_spec()
-        w = cfg.reward_weights
         c = dict(
             truck=self.truck, dt=self.dt, n_sub=self.n_sub, action_scale=self.action_scale,
             n_delay=cfg.action_delay, exc_kind=EXC_EXTERNAL if exc is None else exc[0],
@@ -156,9 +160,9 @@ class SeatSimulation(ViewOwner):
             m_nsec_w=spec["n_sections_w"], m_nsec_hp=spec["n_sections_hp"],
             tire_contact=cfg.tire_contact == "unilateral", reward_log=w.form == "log",
             floor_tracking=w.tracking_floor, floor_comfort=w.comfort_floor, floor_chattering=w.chattering_floor,
-            floor_effort=w.effort_floor)
+            floor_effort=w.effort_floor, nsec_ch=sos_ch.shape[0])
         entries = observations_for(cfg)
-        tables = {"sos_c": sos_c, "herm": stage_hermite_table(self.n_sub, self.dt), "obs_scale": self.obs_scale,
+        tables = {"sos_c": sos_c, "sos_ch": sos_ch, "herm": stage_hermite_table(self.n_sub, self.dt), "obs_scale": self.obs_scale,
                   "obs_source": np.array([source_of(e, w_rows) for e in entries], dtype=np.float64),
                   "obs_noise": np.array([-1 if e.noise is None else e.noise for e in entries], dtype=np.float64),
                   "m_sos_w": spec["sos_w"], "m_sos_hp": spec["sos_hp"]}
@@ -186,7 +190,7 @@ class SeatSimulation(ViewOwner):
             W[rows[k]] for k in ("t", "steps", "prev_action", "floor_accel", "noise_pos"))
         block = {name: W[a:b] for name, (a, b) in self._blocks.items()}
         self.state, self.knots, self._knots_end, self.out = (block[k] for k in ("state", "knots0", "knots1", "out"))
-        self._comfort_state, self.delay = block["comfort"], block["delay"]
+        self._comfort_state, self._chatter_state, self.delay = block["comfort"], block["chatter"], block["delay"]
         spec = self.metrics.kernel_spec(stroke=True, hydraulics=self.truck, tires=self.truck)
         self._E, self._Z = spec["E"], spec["Z"]
         if self.n == 1:  # the lean single-env path (step_one): views and arguments made once
@@ -231,6 +235,7 @@ class SeatSimulation(ViewOwner):
         self.prev_action[index] = 0.0
         self.delay[:, index] = 0.0
         self._comfort_state[:, index] = 0.0
+        self._chatter_state[:, index] = 0.0
         mask = np.zeros(self.n, dtype=bool)
         mask[index] = True
         self.metrics.reset(mask)

@@ -89,9 +89,10 @@ def info_dict_builder() -> Callable[[list, bool], dict[str, Any]]:
 W_FIXED = ("t", "steps", "prev_action", "floor_accel", "noise_pos", "ref_vel", "ref_accel", "time_fraction")
 #: Variable-size blocks of ``W``, in order after the fixed rows: the model state, the excitation
 #: knots at the start and at the end of the period (road displacement rows, then their rates),
-#: the physics kernel's outputs, the reward's comfort-filter state, four scratch rows (sweep phase
-#: and rate, then the metrics'), the action delay line.
-W_BLOCKS = ("state", "knots0", "knots1", "out", "comfort", "scratch", "delay")
+#: the physics kernel's outputs, the reward's comfort-filter state, the reward's chattering
+#: high-pass state (none unless ``RewardWeights.chattering_signal == "force"``), four scratch rows
+#: (sweep phase and rate, then the metrics'), the action delay line.
+W_BLOCKS = ("state", "knots0", "knots1", "out", "comfort", "chatter", "scratch", "delay")
 #: Names of the excitation knot rows per model (displacements, then rates).
 ROAD_KNOT_NAMES = {"truck": ("road_left", "road_right", "roaddot_left", "roaddot_right"),
                    "seat_only": ("floor_pos", "floor_vel")}
@@ -99,15 +100,20 @@ _STATE_NAMES = {"truck": TRUCK_STATE_NAMES, "seat_only": SEAT_ONLY_STATE_NAMES}
 _N_OUT = {"truck": N_TRUCK_OUT, "seat_only": 1}
 
 
-def w_layout(model: str, n_comfort_sections: int, n_delay: int) -> tuple[dict[str, tuple[int, int]], dict[str, int]]:
+def w_layout(model: str, n_comfort_sections: int, n_delay: int, n_chatter_sections: int = 0
+             ) -> tuple[dict[str, tuple[int, int]], dict[str, int]]:
     """``(blocks, rows)`` of a task's ``W``: ``{block: (start, stop)}`` and ``{row name: row}``.
+
+    A filter block holds two rows per second-order section (its DF-II-transposed state):
+    ``n_comfort_sections`` of the reward's W_k filter, ``n_chatter_sections`` of its chattering
+    high-pass (0 when the chattering term is on the action increment).
 
     ``rows`` names every fixed row and the rows of the state block (by the model's state names)
     and of the start-of-period knots block: what an observation entry may gather.
     """
     sizes = {"state": len(_STATE_NAMES[model]), "knots0": len(ROAD_KNOT_NAMES[model]),
              "knots1": len(ROAD_KNOT_NAMES[model]), "out": _N_OUT[model], "comfort": 2 * n_comfort_sections,
-             "scratch": 4, "delay": n_delay}
+             "chatter": 2 * n_chatter_sections, "scratch": 4, "delay": n_delay}
     blocks, start = {}, len(W_FIXED)
     for name in W_BLOCKS:
         blocks[name] = (start, start + sizes[name])
@@ -130,11 +136,13 @@ CONSTS = ("truck", "dt", "n_sub", "action_scale", "n_delay", "exc_kind", "exc_am
           "duration", "nonlinear", "has_freq") + tuple(f"row_{b}" for b in W_BLOCKS) + (
           "nsec_c", "n_obs", "m_t_win", "m_force_thr", "m_stroke_limit", "m_alpha", "m_one_m_alpha", "m_dt",
           "m_sup_dt", "m_has_force_limit", "m_has_stroke_limit", "m_has_supply", "m_nsec_w", "m_nsec_hp",
-          "tire_contact", "reward_log", "floor_tracking", "floor_comfort", "floor_chattering", "floor_effort")
-#: Coefficient tables of ``C``: the reward's Wk filter sections, the RK4 stages' Hermite weights,
+          "tire_contact", "reward_log", "floor_tracking", "floor_comfort", "floor_chattering", "floor_effort",
+          "nsec_ch")
+#: Coefficient tables of ``C``: the reward's Wk filter sections, its chattering high-pass sections
+#: (``nsec_ch`` of them, 0 unless the chattering term is on the force), the RK4 stages' Hermite weights,
 #: the observation gather table (per entry: scale, source, noise channel), the metrics' Wk and
 #: high-pass sections. Each table's offset is the scalar entry ``off_<table>``.
-C_TABLES = ("sos_c", "herm", "obs_scale", "obs_source", "obs_noise", "m_sos_w", "m_sos_hp")
+C_TABLES = ("sos_c", "sos_ch", "herm", "obs_scale", "obs_source", "obs_noise", "m_sos_w", "m_sos_hp")
 CONSTS = CONSTS + tuple(f"off_{t}" for t in C_TABLES)
 
 
