@@ -151,14 +151,89 @@ def test_versions_and_reward_weights_merge():
         make_config("PaperSeat", reward_weights={"tracking_floor": 0.0})
 
 
-#: Tasks whose reward (neither -v0 nor the log-cost form) reaches the bar yet (docs/protocol.md).
-MISALIGNED = {"TruckSeatRandom": "v0 0.750, log form 0.600 (validation seeds)",
-              "TruckSeatBump": "v0 0.854, log form 0.554 (validation seeds)"}
+# --------------------------------------------------------------------------- the force-chattering reward
+def _episode(env, steps, seed=0):
+    """Rewards and info dicts of ``steps`` random-action steps (spool or force command in ±0.3)."""
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    rewards, infos = [], []
+    for _ in range(steps):
+        _, r, term, trunc, info = env.step(rng.uniform(-0.3, 0.3, size=1).astype(np.float32))
+        rewards.append(r)
+        infos.append(info)
+        if term or trunc:
+            break
+    return np.array(rewards), infos
+
+
+@pytest.mark.parametrize("env_id, kwargs", [
+    ("SeatEnv/TruckSeatRandom-v1", {}),
+    ("SeatEnv/TruckSeatBump-v1", {}),
+    # the seat-only model's force is its command; the exp form squares the same signal
+    ("SeatEnv/PaperSeat-v1", {"reward_weights": {"chattering_signal": "force", "chattering_floor": 0.02}}),
+    ("SeatEnv/PaperSeat-v0", {"reward_weights": {"chattering_signal": "force"}}),
+])
+def test_force_chattering_cost_is_the_high_passed_force(env_id, kwargs):
+    """cost_chattering = w ln(1 + (F_hp / (f0 F_max))^2) (log form; w (F_hp/F_max)^2 in the exp form),
+    F_hp the recorded actuator force through scipy's causal 4th-order Butterworth high-pass at the
+    chattering-energy metric's cutoff, started at rest (an independent filter: scipy.signal.butter)."""
+    from scipy import signal
+
+    env = gym.make(env_id, episode_duration=0.3, **kwargs).unwrapped
+    cfg = env.config
+    w = cfg.reward_weights
+    assert w.chattering_signal == "force"
+    _, infos = _episode(env, 300)
+    assert len(infos) == 300
+    force = np.array([i["actuator_force"] for i in infos])
+    sos = signal.butter(4, cfg.chattering_cutoff_hz, btype="highpass", fs=1.0 / cfg.control_period, output="sos")
+    f_max = cfg.params.hydraulic.max_force if cfg.model == "truck" else cfg.max_force
+    x = signal.sosfilt(sos, force) / f_max
+    expected = (w.chattering * np.log1p((x / w.chattering_floor) ** 2) if w.form == "log"
+                else w.chattering * x * x)
+    got = np.array([i["cost_chattering"] for i in infos])
+    assert np.ptp(x) > 1e-3  # the random commands do put force above the cutoff
+    np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12 * w.chattering)
+
+
+@pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeat-v0", "SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1",
+                                    "SeatEnv/TruckSeatRandom-v0"])
+def test_action_chattering_is_the_default_and_unchanged(env_id):
+    """chattering_signal="action" given explicitly steps bit-identically to the default, and its cost
+    is the action increment's (every id registered before the force option keeps its reward)."""
+    default = gym.make(env_id, episode_duration=0.2).unwrapped
+    explicit = gym.make(env_id, episode_duration=0.2, reward_weights={"chattering_signal": "action"}).unwrapped
+    assert default.config.reward_weights == explicit.config.reward_weights
+    assert default.sim._chatter_state.shape[0] == 0  # no high-pass state without the force signal
+    r0, i0 = _episode(default, 200, seed=4)
+    r1, i1 = _episode(explicit, 200, seed=4)
+    np.testing.assert_array_equal(r0, r1)
+    assert [i["cost_chattering"] for i in i0] == [i["cost_chattering"] for i in i1]
+    w = default.config.reward_weights
+    rng = np.random.default_rng(4)
+    a = rng.uniform(-0.3, 0.3, size=len(i0)).astype(np.float32).astype(float)
+    da = np.diff(a, prepend=0.0)
+    expected = (w.chattering * np.log1p((da / w.chattering_floor) ** 2) if w.form == "log" else w.chattering * da * da)
+    np.testing.assert_allclose([i["cost_chattering"] for i in i0], expected, rtol=1e-12, atol=1e-15)
+
+
+def test_force_chattering_versions_resolve_and_bad_signal_is_refused():
+    for task in ("TruckSeatRandom", "TruckSeatBump"):
+        env = gym.make(f"seat_env:SeatEnv/{task}-v1")
+        w = env.unwrapped.config.reward_weights
+        assert (w.form, w.chattering_signal) == ("log", "force")
+        assert env.unwrapped.sim._chatter_state.shape[0] == 4  # two second-order sections of the 4th-order filter
+        assert P.task_id(task) == f"SeatEnv/{task}-v1"
+        env.close()
+    assert make_config("TruckSeatRandom").reward_weights.chattering_signal == "action"  # -v0 unchanged
+    with pytest.raises(ValueError, match="chattering_signal"):
+        make_config("TruckSeat", reward_weights={"chattering_signal": "jerk"})
+    with pytest.raises(ValueError, match="chattering_signal"):
+        make_config("TruckSeat", version=1, reward_weights={"chattering_signal": 1})
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("task", [pytest.param(t, marks=pytest.mark.xfail(strict=True, reason=MISALIGNED[t]))
-                                  if t in MISALIGNED else t for t in P.OFFICIAL_TASKS])
+@pytest.mark.parametrize("task", list(P.OFFICIAL_TASKS))
 def test_reward_orders_policies_like_the_score(task):
     """Spearman(mean return, score) >= 0.9 over the reference and perturbed policies, on the test seeds
     (the reward was designed on the validation seeds)."""

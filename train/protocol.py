@@ -51,9 +51,9 @@ __all__ = ["OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE_METRICS", "IMPROVEM
 OFFICIAL_TASKS: dict[str, str] = {
     "PaperSeat": "SeatEnv/PaperSeat-v1",
     "TruckSeat": "SeatEnv/TruckSeat-v1",
-    "TruckSeatRandom": "SeatEnv/TruckSeatRandom-v0",
+    "TruckSeatRandom": "SeatEnv/TruckSeatRandom-v1",
     "TruckSeatRoad": "SeatEnv/TruckSeatRoad-v0",
-    "TruckSeatBump": "SeatEnv/TruckSeatBump-v0",
+    "TruckSeatBump": "SeatEnv/TruckSeatBump-v1",
 }
 TASK_IDS = tuple(OFFICIAL_TASKS.values())
 REFERENCE = "smc_qft"

@@ -378,9 +378,21 @@ TASK_DEFAULTS: dict[str, dict[str, Any]] = {
 #: seeds (chattering weighs most: the score's chattering energy spans three decades over the
 #: reference policies).
 _LOG_REWARD = {"form": "log", "tracking": 0.1, "comfort": 0.1, "chattering": 0.8, "effort": 0.1}
+#: v1 (TruckSeatRandom, TruckSeatBump): the log-cost reward with its chattering term on the
+#: high-passed actuator force, the chattering-energy metric's signal (docs/protocol.md, "Reward
+#: alignment"): on these tasks the locked cylinder's action never changes (no action-increment
+#: cost) while it transmits the road's high frequencies (10-60x smc_qft's chattering energy).
+#: Floors and weights chosen by the rank check on the validation seeds (a grid over the floors and
+#: the weight ratios): tracking in its log regime (floor 3 µm, below every error), chattering and
+#: effort near their quadratic regime (floors 4 % and 40 % of the force limit).
+_FORCE_CHATTER_REWARD = {"form": "log", "chattering_signal": "force", "tracking": 0.01, "comfort": 0.005,
+                         "chattering": 1.0, "effort": 3.2, "tracking_floor": 3e-6, "chattering_floor": 0.04,
+                         "effort_floor": 0.4}
 TASK_VERSIONS: dict[str, dict[int, dict[str, Any]]] = {
     "PaperSeat": {1: {"reward_weights": _LOG_REWARD}},
     "TruckSeat": {1: {"reward_weights": _LOG_REWARD}},
+    "TruckSeatRandom": {1: {"reward_weights": _FORCE_CHATTER_REWARD}},
+    "TruckSeatBump": {1: {"reward_weights": _FORCE_CHATTER_REWARD}},
 }
 
 
