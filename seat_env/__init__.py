@@ -1,7 +1,9 @@
 """seat_env: a Gymnasium benchmark for robust and learned control of a heavy-truck driver's seat.
 
 ``import seat_env`` registers the tasks ``SeatEnv/PaperSeat-v0``, ``SeatEnv/TruckSeat-v0``,
-``SeatEnv/TruckSeatRandom-v0``, ``SeatEnv/TruckSeatRoad-v0`` and ``SeatEnv/TruckSeatBump-v0``.
+``SeatEnv/TruckSeatRandom-v0``, ``SeatEnv/TruckSeatRoad-v0`` and ``SeatEnv/TruckSeatBump-v0``, and
+the reward versions ``SeatEnv/PaperSeat-v1``, ``SeatEnv/TruckSeat-v1``, ``SeatEnv/TruckSeatRandom-v1``
+and ``SeatEnv/TruckSeatBump-v1`` (``seat_env.envs.TASK_VERSIONS``, docs/protocol.md).
 """
 
 __version__ = "0.1.0"

@@ -342,7 +342,8 @@ def spearman(x: Sequence[float], y: Sequence[float]) -> float:
 
 # --------------------------------------------------------------------------- reward alignment
 def reward_alignment(task: str, split: str = "validation", policies: Sequence[tuple[str, str, dict]]
-                     = ALIGNMENT_POLICIES, env_id: str | None = None, records: Sequence[Mapping[str, Any]] | None = None,
+                     = ALIGNMENT_POLICIES, env_id: str | None = None,
+                     records: Sequence[Mapping[str, Any]] | None = None,
                      reward_weights: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Spearman's rank correlation between the mean episode return and the score over ``policies``.
 

@@ -73,7 +73,8 @@ class SeatSimulation(ViewOwner):
     """
 
     _VIEWS = ("t", "steps", "prev_action", "floor_accel", "_noise_pos", "state", "knots", "_knots_end", "out",
-              "_comfort_state", "_chatter_state", "delay", "_E", "_Z", "_info_one", "obs_one", "_args_one", "_step_one")
+              "_comfort_state", "_chatter_state", "delay", "_E", "_Z", "_info_one", "obs_one", "_args_one",
+              "_step_one")
 
     def __init__(self, config: TaskConfig, n_envs: int = 1):
         if isinstance(n_envs, (bool, np.bool_)) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
@@ -162,7 +163,8 @@ class SeatSimulation(ViewOwner):
             floor_tracking=w.tracking_floor, floor_comfort=w.comfort_floor, floor_chattering=w.chattering_floor,
             floor_effort=w.effort_floor, nsec_ch=sos_ch.shape[0])
         entries = observations_for(cfg)
-        tables = {"sos_c": sos_c, "sos_ch": sos_ch, "herm": stage_hermite_table(self.n_sub, self.dt), "obs_scale": self.obs_scale,
+        tables = {"sos_c": sos_c, "sos_ch": sos_ch, "herm": stage_hermite_table(self.n_sub, self.dt),
+                  "obs_scale": self.obs_scale,
                   "obs_source": np.array([source_of(e, w_rows) for e in entries], dtype=np.float64),
                   "obs_noise": np.array([-1 if e.noise is None else e.noise for e in entries], dtype=np.float64),
                   "m_sos_w": spec["sos_w"], "m_sos_hp": spec["sos_hp"]}
