@@ -81,8 +81,8 @@ def test_smoke_sweep_resumes_and_reports(tmp_path):
     assert second["skipped"] == len(done1) and second["failed"] == 0
     lines = [json.loads(x) for x in (out / "results.jsonl").read_text().splitlines()]
     trials = [r["trial"] for r in lines]
-    assert sorted(set(trials)) == ["ppo/TruckSeat/s0", "ppo/TruckSeat/s1", "ppo_residual/TruckSeat/s0",
-                                   "ppo_residual/TruckSeat/s1"]
+    assert sorted(set(trials)) == ["ppo/PaperSeat/s0", "ppo/PaperSeat/s1", "ppo_residual/PaperSeat/s0",
+                                   "ppo_residual/PaperSeat/s1"]
     assert all(trials.count(t) == 1 for t in done1)  # finished trials are not run again
     for r in lines:
         assert r["status"] == "ok" and r["budget"] == 2000 and r["split"] == "test"
@@ -104,9 +104,9 @@ def test_a_failing_trial_is_recorded_and_the_others_run(tmp_path):
     assert res["failed"] == 2 and res["done"] == 4
     lines = {r["trial"]: r for r in sweep.read_results(tmp_path / "out")}
     for s in (0, 1):
-        bad = lines[f"td3/TruckSeat/s{s}"]
+        bad = lines[f"td3/PaperSeat/s{s}"]
         assert bad["status"] == "error" and "no_such_option" in bad["error"]
-        assert lines[f"ppo/TruckSeat/s{s}"]["status"] == "ok"
+        assert lines[f"ppo/PaperSeat/s{s}"]["status"] == "ok"
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--no-progress"]) == 1  # the errored ones re-run
 
 

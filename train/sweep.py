@@ -258,6 +258,14 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
             "metrics": _cell_metric_means(records), "episodes": len(records)}
 
 
+def _import_trial_modules() -> None:
+    """Import what a trial runs (torch, SB3, the env and the training code: seconds of a worker's start)."""
+    import stable_baselines3  # noqa: F401
+    import torch  # noqa: F401
+
+    from . import evaluate, training  # noqa: F401
+
+
 def read_results(out: str | os.PathLike) -> list[dict[str, Any]]:
     """The last line of every trial in ``OUT/results.jsonl`` (``[]`` when there is none)."""
     path = Path(out) / RESULTS
@@ -277,21 +285,37 @@ def read_results(out: str | os.PathLike) -> list[dict[str, Any]]:
     return list(last.values())
 
 
-def _reference_means(spec: Mapping[str, Any], out: Path) -> dict[str, dict]:
-    """The reference policy's cell means per task (computed once on the driver, kept in ``OUT``)."""
+def reference_cells(task: str, split: str, eval_env_kwargs: Mapping[str, Any]) -> dict[str, dict]:
+    """The reference policy's cell means on a task (keys: the seat mass as a string, ``"null"`` when drawn)."""
+    recs = protocol.evaluate_task(task, protocol.REFERENCE, split, env_kwargs=eval_env_kwargs)
+    return {("null" if k is None else str(k)): v for k, v in protocol.cell_means(recs).items()}
+
+
+def _save_reference(out: Path, have: Mapping[str, dict]) -> None:
     from .evaluate import to_jsonable
 
     path = out / "reference.json"
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(to_jsonable(dict(have))), encoding="utf-8")
+    tmp.replace(path)
+
+
+def _reference_means(spec: Mapping[str, Any], out: Path) -> tuple[dict[str, dict], dict[str, Any]]:
+    """The reference's cell means per task, once per sweep (kept in ``OUT/reference.json``):
+    ``(stored, pending)`` with ``pending`` the Ray object refs of the tasks still to evaluate.
+
+    Each missing task is evaluated by a Ray task that takes no CPU slot, so it runs while the
+    trials' workers start (their imports); a trial waits for its task's reference before it
+    builds an env, so on a cold numba cache the kernels are compiled once, there.
+    """
+    import ray
+
+    path = out / "reference.json"
     have = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
-    for task in spec["tasks"]:
-        if task in have:
-            continue
-        recs = protocol.evaluate_task(task, protocol.REFERENCE, spec["split"], env_kwargs=spec["eval_env_kwargs"])
-        have[task] = {("null" if k is None else str(k)): v for k, v in protocol.cell_means(recs).items()}
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(to_jsonable(have)), encoding="utf-8")
-        tmp.replace(path)
-    return have
+    remote = ray.remote(num_cpus=0, max_retries=0)(reference_cells)
+    pending = {task: remote.remote(task, spec["split"], dict(spec["eval_env_kwargs"]))
+               for task in spec["tasks"] if task not in have}
+    return {t: have[t] for t in spec["tasks"] if t in have}, pending
 
 
 def _check_out(spec_path: Path, out: Path, overwrite: bool) -> bool:
@@ -383,13 +407,23 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
         _prepare_out(spec_path, out, wipe)
         finished = {r["trial"] for r in read_results(out) if r.get("status") == "ok"}
         todo = [t for t in trials if t["trial"] not in finished]
-        reference = _reference_means(spec, out)
+        reference, pending = _reference_means(spec, out)
+
+        def collect(block: bool) -> None:
+            """Move the finished reference evaluations into ``reference`` and OUT/reference.json."""
+            refs = list(pending.values())
+            ready = refs if block else ray.wait(refs, num_returns=len(refs), timeout=0)[0]
+            for task in [k for k, v in pending.items() if v in ready]:
+                reference[task] = ray.get(pending.pop(task))  # a failed evaluation raises here
+                _save_reference(out, reference)
+
         results_path = out / RESULTS
         counts = {"done": 0, "failed": 0, "skipped": len(trials) - len(todo)}
         if progress:
             print(f"seat-env sweep {spec['name']}: {len(trials)} trials, {counts['skipped']} already done, "
                   f"{len(todo)} to run", file=sys.stderr, flush=True)
         if not todo:
+            collect(block=True)
             return {**counts, "results": str(results_path)}
         by_key = {t["trial"]: t for t in todo}
         t_start = time.perf_counter()
@@ -400,11 +434,13 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
             with open(results_path, "a", encoding="utf-8") as fh:  # one line, flushed at once: a kill loses no trial
                 fh.write(json.dumps(to_jsonable(rec), allow_nan=False) + "\n")
 
-        def trainable(config: dict) -> None:
+        def trainable(config: dict, refs: Mapping[str, Any]) -> None:
             t = by_key[config["trial"]]
             try:
-                rec = {"status": "ok", **run_trial(t, str(out), reference[t["task"]], spec["split"],
-                                                   spec["eval_env_kwargs"])}
+                _import_trial_modules()  # while the reference evaluation (and a cold compile) may still run
+                ref = refs[t["task"]]
+                rec = {"status": "ok", **run_trial(t, str(out), ref if isinstance(ref, Mapping) else ray.get(ref),
+                                                   spec["split"], spec["eval_env_kwargs"])}
             except Exception as exc:  # noqa: BLE001 - recorded in the JSON line; the other trials go on
                 import traceback
 
@@ -417,6 +453,10 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
         concurrency = max(1, int(cpus))
 
         class _Lines(tune.Callback):
+            def on_step(self, iteration, trials, **info):  # noqa: ANN001
+                if pending:
+                    collect(block=False)
+
             def on_trial_result(self, iteration, trials, trial, result, **info):  # noqa: ANN001
                 rec = json.loads(result["line"])
                 write(rec)
@@ -439,14 +479,15 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
                 return stop_after is not None and counts["done"] + counts["failed"] >= stop_after
 
         tuner = tune.Tuner(
-            tune.with_resources(trainable, {"cpu": 1}),
+            tune.with_resources(tune.with_parameters(trainable, refs={**reference, **pending}), {"cpu": 1}),
             param_space={"trial": tune.grid_search(list(by_key))},
-            tune_config=tune.TuneConfig(max_concurrent_trials=concurrency, reuse_actors=False),
+            tune_config=tune.TuneConfig(max_concurrent_trials=concurrency, reuse_actors=True),
             run_config=tune.RunConfig(name=f"run-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}",
                                       storage_path=str(out / "ray_results"), callbacks=[_Lines()],
                                       stop=_StopAfter(), verbose=0,
                                       failure_config=tune.FailureConfig(max_failures=0)))
         tuner.fit()
+        collect(block=True)
         return {**counts, "results": str(results_path)}
     finally:
         if started and shutdown:
