@@ -28,6 +28,8 @@ BASE = "tasks: [TruckSeat]\nseeds: [0]\ntier: smoke\n"
     ("algorithms: [{name: smc_qft, budget: 10}]\n", "smc_qft"),
     ("algorithms: [ppo]\ntier: huge\n", "huge"),
     ("algorithms: [ppo]\nsplit: train\n", "train"),
+    ("algorithms: [ppo]\neval_env_kwargs: {episode_lenght: 1.0}\n", "episode_lenght"),
+    ("algorithms: [ppo]\neval_env_kwargs: {episode_duration: -1.0}\n", "episode_duration"),
 ])
 def test_bad_sweep_files_are_refused_by_name(tmp_path, body, needle):
     with pytest.raises(sweep.SweepError, match=needle):

@@ -18,7 +18,11 @@ A sweep file (YAML; ``train/sweeps/*.yaml``, ``docs/protocol.md``)::
 
 Every trial trains with :func:`train.training.train` (torch pinned to one thread), evaluates the
 best model with :func:`train.protocol.evaluate_task` and is scored against the reference
-(:data:`train.protocol.REFERENCE`, evaluated once per task on the driver). Results go to
+(:data:`train.protocol.REFERENCE`, evaluated once per task by a Ray task that holds no CPU slot:
+it runs while the trials' workers start, and each trial waits for its task's reference before it
+builds an env, so a cold numba cache is compiled once; kept in ``DIR/reference.json``). Tune
+reuses a trial's worker for the next trial (torch, SB3 and the compiled kernels stay loaded).
+Results go to
 ``DIR/results.jsonl``, one line per trial, written on the driver as trials end: ``trial``,
 ``status`` (``ok`` / ``error``), ``algorithm``, ``variant``, ``task``, ``env_id``, ``seed``, ``budget``,
 ``split``, ``config`` (overrides), ``versions``, ``wall_time_s``, ``score``, ``log_score``, ``ratios``,
@@ -102,6 +106,13 @@ def load_sweep(path: str | os.PathLike) -> dict[str, Any]:
             raise SweepError(f"sweep file {p.name}: unknown tier {tier!r}; tiers: {list(protocol.BUDGETS)}")
     if not isinstance(spec.setdefault("eval_env_kwargs", {}), dict):
         raise SweepError(f"sweep file {p.name}: eval_env_kwargs must be a mapping")
+    from seat_env.envs.config import make_config
+
+    for t in spec["tasks"]:  # the evaluation cells' configs, checked here (the reference runs in a Ray task)
+        try:
+            make_config(t, int(protocol.task_id(t).rsplit("-v", 1)[1]), **spec["eval_env_kwargs"])
+        except (TypeError, ValueError) as exc:
+            raise SweepError(f"sweep file {p.name}: eval_env_kwargs on {t}: {exc}") from None
     refs = _baselines()
     names = []
     for i, entry in enumerate(spec["algorithms"]):
