@@ -25,7 +25,7 @@ import numpy as np
 from . import protocol
 from .sweep import read_results
 
-__all__ = ["algorithm_label", "score_table", "build_report", "main"]
+__all__ = ["algorithm_label", "score_table", "better_on_all", "build_report", "main"]
 
 
 def algorithm_label(rec: Mapping[str, Any]) -> str:
@@ -45,6 +45,12 @@ def score_table(results: Sequence[Mapping[str, Any]]) -> tuple[list[str], dict[s
         table.setdefault(algorithm_label(r), {}).setdefault(r["task"], []).append(r)
     order = [t for t in protocol.OFFICIAL_TASKS if t in tasks]
     return order, table
+
+
+def better_on_all(rec: Mapping[str, Any]) -> bool:
+    """Whether a run beat the reference on every target metric (every ratio > 1) without failing."""
+    ratios = [rec["ratios"].get(k) for k in protocol.SCORE_METRICS]
+    return not rec["failed"] and all(r is not None and r > 1.0 for r in ratios)
 
 
 def _fmt(v: float, digits: int = 3) -> str:
@@ -91,8 +97,9 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
         lines += ["", f"Not in the aggregate (missing tasks): {', '.join(partial)}."]
     for t in tasks:
         lines += ["", f"## {t}", "", "| algorithm | seeds | score IQM [95 % CI] | "
-                  + " | ".join(f"{k} ratio" for k in protocol.SCORE_METRICS) + " | failed | wall s |",
-                  "| --- | --- | --- | " + " | ".join("---" for _ in protocol.SCORE_METRICS) + " | --- | --- |"]
+                  + " | ".join(f"{k} ratio" for k in protocol.SCORE_METRICS)
+                  + f" | seeds better than {protocol.REFERENCE} on all four | failed | wall s |",
+                  "| --- | --- | --- | " + " | ".join("---" for _ in protocol.SCORE_METRICS) + " | --- | --- | --- |"]
         rows = []
         for a, per in table.items():
             if t not in per:
@@ -105,6 +112,7 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
                 v = np.array([r["ratios"].get(k) or math.inf for r in recs], dtype=float)
                 ratios.append(float(np.exp(np.mean(np.log(v)))) if np.all(np.isfinite(v)) and np.all(v > 0) else math.inf)
             rows.append((est[0], f"| {a} | {len(recs)} | {_ci(est)} | " + " | ".join(_fmt(x) for x in ratios)
+                         + f" | {sum(better_on_all(r) for r in recs)} of {len(recs)}"
                          + f" | {sum(bool(r['failed']) for r in recs)} | {_fmt(np.mean([r['wall_time_s'] for r in recs]))} |"))
         lines += [row for _, row in sorted(rows, key=lambda x: -x[0])]
     if errors:

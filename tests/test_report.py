@@ -1,0 +1,39 @@
+"""seat-env report on a fabricated results.jsonl: the tables say what the lines say."""
+
+import json
+
+import pytest
+
+from train import report
+
+METRICS = ("tracking_rms", "chattering_energy", "peak_force", "awk_rms")
+
+
+def _line(algo, task, seed, score, ratios, failed=False):
+    return {"status": "ok", "trial": f"{algo}/{task}/s{seed}", "algorithm": algo, "variant": None if seed is None
+            else "default", "task": task, "env_id": f"SeatEnv/{task}-v1", "seed": seed, "split": "test",
+            "score": score, "failed": failed, "ratios": dict(zip(METRICS, ratios)), "wall_time_s": 1.0,
+            "eval_env_kwargs": {}}
+
+
+def test_better_on_all_needs_every_ratio_above_one_and_no_failure():
+    assert report.better_on_all(_line("a", "T", 0, 1.1, (1.1, 1.2, 1.01, 1.3)))
+    assert not report.better_on_all(_line("a", "T", 0, 1.1, (1.1, 1.2, 0.99, 1.3)))
+    assert not report.better_on_all(_line("a", "T", 0, 0.0, (1.1, 1.2, 1.5, 1.3), failed=True))
+    assert not report.better_on_all(_line("a", "T", 0, 0.0, (None, 1.2, 1.5, 1.3), failed=False))
+
+
+def test_report_tables(tmp_path):
+    lines = [_line("smc_qft", t, None, 1.0, (1, 1, 1, 1)) for t in ("PaperSeat", "TruckSeat")]
+    for t in ("PaperSeat", "TruckSeat"):
+        lines += [_line("ppo_residual", t, 0, 1.2, (1.1, 1.3, 1.2, 1.2)),
+                  _line("ppo_residual", t, 1, 0.9, (0.8, 1.0, 1.0, 0.9)),
+                  _line("ppo_residual", t, 2, 1.1, (1.05, 1.2, 1.1, 1.01))]
+    (tmp_path / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
+    md = report.build_report(tmp_path, n_resamples=200, plots=False)["markdown"]
+    assert "## PaperSeat" in md and "## TruckSeat" in md
+    row = next(x for x in md.splitlines() if x.startswith("| ppo_residual | 3 |"))
+    assert "| 2 of 3 |" in row
+    agg = next(x for x in md.splitlines() if x.startswith("| ppo_residual | 6 |"))
+    # IQM over the 6 runs (scipy's trim_mean(0.25) cuts one from each end): mean(0.9, 1.1, 1.1, 1.2)
+    assert float(agg.split("|")[3].split("[")[0]) == pytest.approx(1.075, abs=0.005)
