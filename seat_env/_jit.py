@@ -47,10 +47,16 @@ def serial_and_parallel(fn, **flags):
     return tuple(out)
 
 
-def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, **flags) -> dict:
+def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, inline: tuple = (),
+                   **flags) -> dict:
     """Compiled copies ``<name><suffix>`` of ``functions`` (``{global name: plain or jitted function}``,
     all of one module), without numba-IR inlining, that call each other's copies — and the
     ``overrides`` (``{global name: object}``) — instead of the originals.
+
+    The copies named in ``inline`` are IR-inlined into their callers instead (``inline="always"``):
+    for small helpers and wrappers called once, whose own compile (a numba pipeline, and LLVM
+    optimising and emitting again every callee linked into each level) costs more than typing
+    their body in the caller.
 
     What it is for: numba's ``inline="always"`` inlines at the IR level, which the vectorised
     truck kernel needs (LLVM does not inline across numba functions) but which costs most of the
@@ -58,6 +64,9 @@ def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, 
     functions, with the same arithmetic, that compile in a fraction of the time. The copies carry
     their own names, so numba's on-disk cache keeps them apart from the originals.
     """
+    unknown = set(inline) - set(functions)
+    if unknown:
+        raise ValueError(f"inline: names not among the functions copied: {sorted(unknown)}")
     py = {name: getattr(fn, "py_func", fn) for name, fn in functions.items()}
     scope = dict(next(iter(py.values())).__globals__)
     out = {}
@@ -66,7 +75,8 @@ def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, 
         clone.__qualname__ = clone.__name__
         clone.__doc__ = fn.__doc__
         clone.__module__ = fn.__module__
-        out[name] = njit(cache=True, error_model="numpy", **flags)(clone)
+        out[name] = njit(cache=True, error_model="numpy", inline="always" if name in inline else "never",
+                         **flags)(clone)
     scope.update(out)
     scope.update(overrides or {})
     return out

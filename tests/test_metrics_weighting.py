@@ -129,3 +129,60 @@ def test_bad_inputs_raise():
         cw.step(np.zeros(3))
     with pytest.raises(ValueError, match="n_envs"):
         CausalWeighting("Wk", 500.0, 0)
+
+
+@pytest.mark.parametrize("kind", sorted(WEIGHTING_PARAMETERS))
+def test_bilinear_sections_equal_scipys(kind):
+    """weighting_sos's own bilinear transform (numpy only) gives scipy.signal.bilinear's sections."""
+    import math
+
+    from seat_env.metrics.weighting import _analog_sections, _bilinear, _check_kind, _section_poly
+
+    fs = 1000.0
+    p = _check_kind(kind)
+    for name, args in _analog_sections(p):
+        num, den = _section_poly(name, args, lambda f: 2.0 * fs * math.tan(math.pi * f / fs))
+        b_ref, a_ref = signal.bilinear(num, den, fs)
+        b, a = _bilinear(num, den, fs)
+        np.testing.assert_allclose(b, b_ref, rtol=1e-13, atol=1e-13 * np.max(np.abs(b_ref)))
+        np.testing.assert_allclose(a, a_ref, rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("order", [1, 2, 3, 4, 5])
+@pytest.mark.parametrize("f_c,fs", [(1.0, 1000.0), (10.0, 1000.0), (0.5, 100.0), (200.0, 1000.0)])
+def test_butter_highpass_is_scipys_butterworth(order, f_c, fs):
+    """butter_highpass_sos (closed form) against scipy.signal.butter and the analytic Butterworth
+    magnitude of the pre-warped bilinear design, |H|² = 1 / (1 + (tan(π f_c/fs) / tan(π f/fs))^(2N))."""
+    from seat_env.metrics import butter_highpass_sos
+
+    sos = butter_highpass_sos(f_c, fs, order)
+    ref = signal.butter(order, f_c, btype="highpass", fs=fs, output="sos")
+    assert sos.shape == ref.shape
+    x = np.random.default_rng(order).standard_normal(4000)
+    y_ref = signal.sosfilt(ref, x)
+    np.testing.assert_allclose(signal.sosfilt(sos, x), y_ref, rtol=0, atol=1e-11 * np.max(np.abs(y_ref)))
+    f = np.linspace(0.01, 0.49, 200) * fs
+    _, h = signal.sosfreqz(sos, worN=f, fs=fs)
+    expected = 1.0 / np.sqrt(1.0 + (np.tan(np.pi * f_c / fs) / np.tan(np.pi * f / fs)) ** (2 * order))
+    np.testing.assert_allclose(np.abs(h), expected, rtol=1e-9, atol=1e-12)
+    with pytest.raises(ValueError, match="f_c"):
+        butter_highpass_sos(0.6 * fs, fs, order)
+    with pytest.raises(ValueError, match="order"):
+        butter_highpass_sos(f_c, fs, 0)
+
+
+def test_making_an_env_does_not_import_scipy_signal():
+    """The filters of an env's reward and metrics are built with numpy: ``make`` skips importing
+    scipy.signal (most of its cost)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    code = ("import sys, gymnasium as gym, seat_env; gym.make('SeatEnv/TruckSeat-v0'); "
+            "gym.make('SeatEnv/PaperSeat-v0'); print('scipy.signal' in sys.modules)")
+    env = {**os.environ, "PYTHONPATH": str(root) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    out = subprocess.run([sys.executable, "-W", "ignore", "-c", code], cwd=root, env=env, capture_output=True,
+                         text=True, timeout=300)
+    assert out.stdout.split() == ["False"], out.stderr

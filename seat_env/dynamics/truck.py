@@ -325,10 +325,12 @@ def _rk4_substep(pp, w, y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11,
     ``(z_L, z_R, ż_L, ż_R)`` at the start and end of the control period, interpolated at RK4's
     nodes. The relief valve and the spool stops are applied to the result.
     """
+    # each node's eight weights as a slice (not the table and an offset), so the one compiled
+    # _road_at serves all three nodes rather than one specialisation per literal offset
     return _rk4_stages(pp, (y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11),
-                       _road_at(w, 0, a0, a1, a2, a3, b0, b1, b2, b3),
-                       _road_at(w, 8, a0, a1, a2, a3, b0, b1, b2, b3),
-                       _road_at(w, 16, a0, a1, a2, a3, b0, b1, b2, b3), u, h)
+                       _road_at(w[0:8], a0, a1, a2, a3, b0, b1, b2, b3),
+                       _road_at(w[8:16], a0, a1, a2, a3, b0, b1, b2, b3),
+                       _road_at(w[16:24], a0, a1, a2, a3, b0, b1, b2, b3), u, h)
 
 
 @njit(inline="always", cache=True, error_model="numpy")
@@ -385,12 +387,13 @@ def _axpy(a, x, y):
 
 
 @njit(inline="always", cache=True, error_model="numpy")
-def _road_at(w, o, a0, a1, a2, a3, b0, b1, b2, b3):
-    """Road ``(z_L, z_R, ż_L, ż_R)`` at one RK4 node: Hermite weights ``w[o:o+8]`` on the knots."""
-    return (_dot4(w[o], w[o + 1], w[o + 2], w[o + 3], a0, a2, b0, b2),
-            _dot4(w[o], w[o + 1], w[o + 2], w[o + 3], a1, a3, b1, b3),
-            _dot4(w[o + 4], w[o + 5], w[o + 6], w[o + 7], a0, a2, b0, b2),
-            _dot4(w[o + 4], w[o + 5], w[o + 6], w[o + 7], a1, a3, b1, b3))
+def _road_at(w, a0, a1, a2, a3, b0, b1, b2, b3):
+    """Road ``(z_L, z_R, ż_L, ż_R)`` at one RK4 node: the node's 8 Hermite weights ``w`` (4 for
+    the value, 4 for the rate) on the knots."""
+    return (_dot4(w[0], w[1], w[2], w[3], a0, a2, b0, b2),
+            _dot4(w[0], w[1], w[2], w[3], a1, a3, b1, b3),
+            _dot4(w[4], w[5], w[6], w[7], a0, a2, b0, b2),
+            _dot4(w[4], w[5], w[6], w[7], a1, a3, b1, b3))
 
 
 @njit(inline="always", cache=True, error_model="numpy")
@@ -515,13 +518,17 @@ def _truck_step(state, params, road0, road1, spool_cmd, dt, n_sub, herm, out, un
 
 
 _truck_step_serial, _truck_step_parallel = serial_and_parallel(_truck_step)
+#: The small helpers IR-inlined even in the single env's copies: each is called from one place
+#: (or is a one-line wrapper), so typing its body there costs less than compiling it on its own.
+_ONE_INLINED = ("_packed_of", "_derived", "_static_tire_loads", "_herm_weights", "_eval_at", "_dot4", "_rk4_substep",
+                "_rk4_stages", "_rk4_literal_substep")
 #: :func:`_step_small` and the helpers it calls, compiled without numba-IR inlining
 #: (``seat_env._jit.rebound_copies``): the single env's physics kernel, which compiles in a
 #: fraction of the vectorised :func:`_step_block`'s time and steps one env as fast.
 _ONE = rebound_copies(
     {name: f for name, f in list(globals().items())
      if isinstance(f, Dispatcher) and f.py_func.__module__ == __name__ and f.targetoptions.get("inline") == "always"}
-    | {"_step_small": _step_small}, "_one")
+    | {"_step_small": _step_small}, "_one", inline=_ONE_INLINED)
 step_block_one = _ONE["_step_small"]
 #: :data:`step_block_one` without the literal sweep's path (the same helpers' copies): the kernel of
 #: every other excitation, whose first compile skips the literal sweep's substep. Called with

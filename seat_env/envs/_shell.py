@@ -439,7 +439,7 @@ STEP_KERNELS = {"truck": serial_and_parallel(_env_step_truck),
 #: is another (``truck.step_block_one_interpolated``: less to compile, the same arithmetic).
 SMALL_TRUCK_STEPS = {
     literal: rebound_copies({"_truck_block": _truck_block, "_env_step_truck": _env_step_truck}, suffix,
-                            overrides={"_step_block": kernel})["_env_step_truck"]
+                            overrides={"_step_block": kernel}, inline=("_truck_block",))["_env_step_truck"]
     for literal, suffix, kernel in ((True, "_small", step_block_one),
                                     (False, "_small_interpolated", step_block_one_interpolated))}
 
@@ -448,7 +448,7 @@ SMALL_TRUCK_STEPS = {
 #: literal sweep: the same code over ``seat_only.seat_block_interpolated``, without that path.
 SEAT_ONLY_STEP_INTERPOLATED = rebound_copies(
     {"_seat_only_block": _seat_only_block, "_env_step_seat_only": _env_step_seat_only}, "_interpolated",
-    overrides={"_seat_block": seat_block_interpolated})["_env_step_seat_only"]
+    overrides={"_seat_block": seat_block_interpolated}, inline=("_seat_only_block",))["_env_step_seat_only"]
 
 
 def is_literal_sweep(C) -> bool:
@@ -473,7 +473,7 @@ def env_step(W, P, C, action, obs, info, noise, E, Z):
         W, P, C, action, obs, info, noise, E, Z)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(inline="always", cache=True, error_model="numpy")  # called once in each reset kernel
 def _reset_env(truck, W, C, obs, info, noise, i, state, knots0, out):
     """Env ``i``'s first info rows and observation once its outputs at rest are in ``out``."""
     W[W_FACC, i] = out[O_FLOOR_ACC, i] if truck else 0.0
@@ -489,12 +489,29 @@ def _reset_env(truck, W, C, obs, info, noise, i, state, knots0, out):
     _observe(W, C, obs, info, noise, i)
 
 
+@njit(inline="always", cache=True, error_model="numpy")  # called once in each reset kernel
+def _start_knots(C, knots0, i, t):
+    """Env ``i``'s sweep knots ``(z, ż)`` at its start time ``t`` (s) into ``knots0``: the formulas
+    of :func:`_begin_block` (and bit for bit those of ``road.sweep``'s ``sample``), so a reset does
+    not compile the Python-side sampler. Other excitations' knots are sampled by the shell."""
+    exc_kind = int(C[C_EXC_KIND])
+    if exc_kind != EXC_EXTERNAL:
+        tracks = int(C[C_EXC_TRACKS])
+        amp = C[C_EXC_AMP]
+        phase, rate = sweep_phase_rate(t, exc_kind == EXC_SWEEP_LITERAL)
+        for k in range(tracks):
+            sp, cp = sincos(phase - (C[C_EXC_OFF0] if k == 0 else C[C_EXC_OFF1]))
+            knots0[k, i] = amp * sp
+            knots0[tracks + k, i] = amp * cp * rate
+
+
 @njit(cache=True, error_model="numpy")
 def _env_reset_truck(W, P, C, obs, info, noise, index):
     state, knots0, _, out = _model_rows(W, C, True)
     unilateral = C[C_TIRE_CONTACT] != 0.0
     for j in range(index.shape[0]):
         i = index[j]
+        _start_knots(C, knots0, i, W[W_T, i])
         # the model's outputs at the reset state (spool command 0), by the step's own right-hand side
         r = eval_one(params_of_one(P, i, unilateral), state[0, i], state[1, i], state[2, i], state[3, i],
                      state[4, i], state[5, i], state[6, i], state[7, i], state[8, i], state[9, i], state[10, i],
@@ -510,6 +527,7 @@ def _env_reset_seat_only(W, P, C, obs, info, noise, index):
     nonlinear = C[C_NONLINEAR] != 0.0
     for j in range(index.shape[0]):
         i = index[j]
+        _start_knots(C, knots0, i, W[W_T, i])
         # the seat acceleration at the reset state (actuator force 0), by the step's own law
         out[0, i] = _accel(P, i, state[0, i], state[1, i], knots0[0, i], knots0[1, i], 0.0, nonlinear)
         _reset_env(False, W, C, obs, info, noise, i, state, knots0, out)
@@ -522,8 +540,8 @@ RESET_KERNELS = {"truck": _env_reset_truck, "seat_only": _env_reset_seat_only}
 def env_reset(W, P, C, obs, info, noise, index):
     """The first observation and info rows of the envs ``index`` (int64 array) just reset.
 
-    The shell has set their state, time and start knots; this evaluates the model's outputs at
-    that state (actuator command 0, by the same right-hand side as the physics step), the
+    The shell has set their state and time (and the start knots of an excitation it samples);
+    this computes a sweep's start knots, evaluates the model's outputs at that state (actuator command 0, by the same right-hand side as the physics step), the
     reference and the sweep frequency, then the same measurement rows and observation gather as
     a step. Only the envs in ``index`` are touched (their noise positions advance by one).
     """

@@ -234,7 +234,8 @@ class SeatSimulation(ViewOwner):
         mask = np.zeros(self.n, dtype=bool)
         mask[index] = True
         self.metrics.reset(mask)
-        self._knots_at(self.t, out=self.knots)  # every env's start knots (times unchanged elsewhere)
+        if self._external_excitation:  # a sweep's start knots come from the reset kernel (observe_reset)
+            self._knots_at(self.t, out=self.knots)  # every env's start knots (times unchanged elsewhere)
 
     def _knots_at(self, t: np.ndarray, out: np.ndarray) -> np.ndarray:
         z, zd = self.excitation.sample(t)

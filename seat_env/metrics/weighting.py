@@ -206,12 +206,10 @@ def weighting_sos(kind: str, fs: float) -> np.ndarray:
             return 2.0 * fs * math.tan(math.pi * f_hz / fs)
         return 2.0 * math.pi * f_hz
 
-    from scipy import signal  # lazily: importing scipy.signal costs ~0.8 s
-
     rows = []
     for name, args in _analog_sections(p):
         num, den = _section_poly(name, args, warp)
-        bz, az = signal.bilinear(num, den, fs)
+        bz, az = _bilinear(num, den, fs)
         bz = np.concatenate([np.zeros(3 - len(bz)), bz]) if len(bz) < 3 else bz
         bz = np.asarray(bz, float) / az[0]
         az = np.asarray(az, float) / az[0]
@@ -221,8 +219,36 @@ def weighting_sos(kind: str, fs: float) -> np.ndarray:
     return sos
 
 
+def _bilinear(b, a, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """Digital ``(b_z, a_z)`` (powers of ``z^-1``, ``a_z[0] = 1``) of the analog ``b(s)/a(s)``
+    (descending powers of ``s``) under ``s = 2 fs (z - 1)/(z + 1)`` (bilinear transform, no
+    pre-warping: the caller warps the corners).
+
+    The arithmetic of ``scipy.signal.bilinear`` and ``normalize`` (scipy 1.15), step for step
+    with numpy's polynomials, so the coefficients are the same bits without importing
+    ``scipy.signal`` (~0.8 s, most of an env's ``make``): the factor ``2 fs`` split as
+    ``sqrt(2 fs)`` between ``(z + 1)`` and ``(z - 1)``, leading zeros trimmed, both divided by
+    the denominator's first coefficient, numerator coefficients ``|b| <= 1e-14`` in front dropped.
+    """
+    poly = np.polynomial.Polynomial
+    b = np.trim_zeros(np.atleast_1d(np.asarray(b, dtype=float)), "f")
+    a = np.trim_zeros(np.atleast_1d(np.asarray(a, dtype=float)), "f")
+    fac = np.sqrt(fs * 2)
+    zp1 = poly((+1, 1)) / fac  # (z + 1)/sqrt(2 fs)
+    zm1 = poly((-1, 1)) * fac  # (z - 1) sqrt(2 fs)
+    n = max(len(a), len(b)) - 1
+    num = sum(b_ * zp1 ** (n - q) * zm1 ** q for q, b_ in enumerate(b[::-1]))
+    den = sum(a_ * zp1 ** (n - q) * zm1 ** q for q, a_ in enumerate(a[::-1]))
+    num, den = num.coef[::-1].copy(), np.trim_zeros(den.coef[::-1].copy(), "f")
+    num, den = num / den[0], den / den[0]
+    lead = 0
+    while lead < num.size - 1 and abs(num[lead]) <= 1e-14:
+        lead += 1
+    return num[lead:], den
+
+
 def butter_highpass_sos(f_c: float, fs: float, order: int = 4) -> np.ndarray:
-    """Butterworth high-pass ``sos`` (scipy.signal.butter, bilinear, pre-warped at ``f_c``).
+    """Butterworth high-pass ``sos`` of ``order``, bilinear transform pre-warped at ``f_c``.
 
     Parameters
     ----------
@@ -232,16 +258,45 @@ def butter_highpass_sos(f_c: float, fs: float, order: int = 4) -> np.ndarray:
         Sampling rate in Hz.
     order : int
         Filter order (default 4).
+
+    Returns
+    -------
+    ndarray, shape (ceil(order/2), 6)
+        ``[b0, b1, b2, 1, a1, a2]`` rows (scipy ``sosfilt`` layout), the first-order section
+        (odd ``order``) and then the pole pairs in increasing quality factor, so the pair
+        nearest the unit circle filters last (as ``scipy.signal.zpk2sos`` orders them).
+
+    The analog prototype's poles lie at ``s_k = ω_c e^{jπ(2k + N + 1)/(2N)}``, ``k = 0 .. N-1``
+    (Butterworth; Oppenheim & Schafer, *Discrete-Time Signal Processing*, 3rd ed., sec. 7.3),
+    so a pole pair is the high-pass section ``s² / (s² + 2ζ ω_c s + ω_c²)`` with
+    ``ζ = sin(π(2k + 1)/(2N))`` and a real pole the section ``s / (s + ω_c)``. With
+    ``s = 2 fs (1 - z⁻¹)/(1 + z⁻¹)`` and the pre-warped ``ω_c = 2 fs tan(π f_c / fs)``
+    (ibid. sec. 7.2), i.e. ``c = tan(π f_c / fs)``::
+
+        pair:  b = [1, -2, 1] / a0,  a = [1, 2(c² - 1)/a0, (1 - 2ζc + c²)/a0],  a0 = 1 + 2ζc + c²
+        real:  b = [1, -1, 0] / (1 + c),  a = [1, (c - 1)/(1 + c), 0]
+
+    Each section has unit gain at ``fs/2``. The same filter as
+    ``scipy.signal.butter(order, f_c, btype="highpass", fs=fs, output="sos")`` (within
+    rounding; ``tests/test_metrics_weighting.py``), built without importing ``scipy.signal``.
     """
     fs = _check_fs(fs)
     f_c = float(f_c)
     if not (0.0 < f_c < 0.5 * fs):
         raise ValueError(f"f_c: cut-off must satisfy 0 < f_c < fs/2 = {0.5 * fs}, got {f_c}")
-    if int(order) < 1:
+    n = int(order)
+    if n < 1:
         raise ValueError(f"order: must be >= 1, got {order}")
-    from scipy import signal
-
-    return signal.butter(int(order), f_c, btype="highpass", fs=fs, output="sos")
+    c = math.tan(math.pi * f_c / fs)
+    rows = []
+    if n % 2:
+        a0 = 1.0 + c
+        rows.append([1.0 / a0, -1.0 / a0, 0.0, 1.0, (c - 1.0) / a0, 0.0])
+    for k in reversed(range(n // 2)):  # zeta decreasing: quality factor 1/(2 zeta) increasing
+        zeta = math.sin(math.pi * (2 * k + 1) / (2 * n))
+        a0 = 1.0 + 2.0 * zeta * c + c * c
+        rows.append([1.0 / a0, -2.0 / a0, 1.0 / a0, 1.0, 2.0 * (c * c - 1.0) / a0, (1.0 - 2.0 * zeta * c + c * c) / a0])
+    return np.array(rows)
 
 
 def frequency_weighted(accel, fs: float, kind: str = "Wk", *, method: str = "causal") -> np.ndarray:
