@@ -68,14 +68,24 @@ def _literal_floor(t, amp, branch):
     return r[0], r[2]
 
 
-@njit(cache=True, error_model="numpy")
-def _hermite_floor(herm, sub, node, knots0, knots1, i):
-    """Floor ``(x_s, ẋ_s)`` at RK4 node ``node`` of substep ``sub``: the cubic Hermite interpolant."""
-    xs = (herm[sub, node, 0, 0] * knots0[0, i] + herm[sub, node, 0, 1] * knots0[1, i]
-          + herm[sub, node, 0, 2] * knots1[0, i] + herm[sub, node, 0, 3] * knots1[1, i])
-    vs = (herm[sub, node, 1, 0] * knots0[0, i] + herm[sub, node, 1, 1] * knots0[1, i]
-          + herm[sub, node, 1, 2] * knots1[0, i] + herm[sub, node, 1, 3] * knots1[1, i])
+@njit(inline="always", cache=True, error_model="numpy")
+def _hermite_node(herm, sub, node, a0, a1, b0, b1):
+    """Floor ``(x_s, ẋ_s)`` at RK4 node ``node`` of substep ``sub``: the cubic Hermite interpolant
+    of the knots ``(x_s, ẋ_s)`` at the period's start ``(a0, a1)`` and end ``(b0, b1)``."""
+    xs = herm[sub, node, 0, 0] * a0 + herm[sub, node, 0, 1] * a1 + herm[sub, node, 0, 2] * b0 + herm[sub, node, 0, 3] * b1
+    vs = herm[sub, node, 1, 0] * a0 + herm[sub, node, 1, 1] * a1 + herm[sub, node, 1, 2] * b0 + herm[sub, node, 1, 3] * b1
     return xs, vs
+
+
+@njit(cache=True, error_model="numpy")
+def _hermite_floor(herm, sub, knots0, knots1, i):
+    """Floor ``(x_s, ẋ_s)`` of env ``i`` at RK4's nodes 0, 1/2 and 1 of substep ``sub``: one call
+    for the three (the node a literal inside), so one compiled specialisation serves them."""
+    a0, a1, b0, b1 = knots0[0, i], knots0[1, i], knots1[0, i], knots1[1, i]
+    xs0, vs0 = _hermite_node(herm, sub, 0, a0, a1, b0, b1)
+    xsm, vsm = _hermite_node(herm, sub, 1, a0, a1, b0, b1)
+    xs1, vs1 = _hermite_node(herm, sub, 2, a0, a1, b0, b1)
+    return xs0, vs0, xsm, vsm, xs1, vs1
 
 
 #: Whether :func:`_seat_block` has the literal sweep's path: a global, so numba prunes the branch at
@@ -105,9 +115,7 @@ def _seat_block(state, params, knots0, knots1, force, h, n_sub, herm, nonlinear,
                 xsm, vsm = _literal_floor(tm, literal_amp, b)
                 xs1, vs1 = _literal_floor(t0[i] + ((sub + 1.0) / n_sub) * dt, literal_amp, b)
             else:
-                xs0, vs0 = _hermite_floor(herm, sub, 0, knots0, knots1, i)
-                xsm, vsm = _hermite_floor(herm, sub, 1, knots0, knots1, i)
-                xs1, vs1 = _hermite_floor(herm, sub, 2, knots0, knots1, i)
+                xs0, vs0, xsm, vsm, xs1, vs1 = _hermite_floor(herm, sub, knots0, knots1, i)
             k1x = v
             k1v = _accel(params, i, x, v, xs0, vs0, force[i], nonlinear)
             k2x = v + 0.5 * h * k1v
