@@ -1,6 +1,8 @@
 """Start-up times of seat_env, each in a fresh Python process, against Gymnasium's CartPole.
 
-Measured (wall clock of the whole child process, best of the repeats):
+Measured (wall clock of the whole child process, best of the repeats, and the child's CPU time,
+user + sys, of that run: on a shared machine the wall clock grows with the others' load, the CPU
+time much less):
 
 * ``import seat_env`` (warm: byte-code compiled), against ``import gymnasium``;
 * ``gym.make`` + ``reset`` + first ``step`` of ``SeatEnv/TruckSeat-v0`` and ``PaperSeat-v0``,
@@ -16,6 +18,7 @@ Measured (wall clock of the whole child process, best of the repeats):
 from __future__ import annotations
 
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -33,17 +36,25 @@ env.step(env.action_space.sample() * 0)
 """
 
 
-def run_child(code: str | None = None, argv: list[str] | None = None, env: dict | None = None) -> float:
-    """Wall-clock seconds of one fresh ``python -c code`` (or ``python -m argv``) process."""
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def run_child(code: str | None = None, argv: list[str] | None = None, env: dict | None = None) -> tuple[float, float]:
+    """``(wall, cpu)`` seconds of one fresh ``python -c code`` (or ``python -m argv``) process:
+    its wall clock and its CPU time (user + sys)."""
     cmd = [sys.executable] + (["-c", code] if code is not None else ["-m"] + argv)
     full_env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""), **(env or {}))
+    c0 = _children_cpu()
     t0 = time.perf_counter()
     subprocess.run(cmd, env=full_env, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, _children_cpu() - c0
 
 
-def best(repeats: int, fn) -> float:
-    return min(fn() for _ in range(repeats))
+def best(repeats: int, fn) -> tuple[float, float]:
+    """The run of least wall clock among ``repeats`` (its ``(wall, cpu)``)."""
+    return min((fn() for _ in range(repeats)), key=lambda r: r[0])
 
 
 def main() -> None:
@@ -52,10 +63,11 @@ def main() -> None:
     print_header("seat_env start-up (fresh processes)", args.quick, repeats, 0.0)
     rows = []
 
-    def add(what: str, seconds: float, anchor: float | None = None, goal: str = "") -> None:
-        ratio = f"{seconds / anchor:.1f}x" if anchor else ""
-        rows.append((what, seconds, ratio, goal))
-        print(f"  {what:<52} {seconds:7.2f} s  {ratio:>7}  {goal}", flush=True)
+    def add(what: str, run: tuple[float, float], anchor: tuple[float, float] | None = None, goal: str = "") -> None:
+        seconds, cpu = run
+        ratio = f"{seconds / anchor[0]:.1f}x" if anchor else ""
+        rows.append((what, seconds, cpu, ratio, goal))
+        print(f"  {what:<52} {seconds:7.2f} s  cpu {cpu:6.2f} s  {ratio:>7}  {goal}", flush=True)
 
     run_child("import seat_env")  # byte-code compiled once
     t_gym = best(repeats, lambda: run_child("import gymnasium"))
@@ -85,10 +97,10 @@ def main() -> None:
         add("seat-env qft example, cached result",
             best(repeats, lambda: run_child(argv=qft, env={"SEAT_ENV_CACHE_DIR": cache})), t_gym, "goal <= 5 s")
     print()
-    print("| what | s | x anchor | goal |")
-    print("|---|---|---|---|")
-    for what, s, ratio, goal in rows:
-        print(f"| {what} | {s:.2f} | {ratio} | {goal} |")
+    print("| what | s (wall) | s (CPU, user + sys) | x anchor | goal |")
+    print("|---|---|---|---|---|")
+    for what, s, cpu, ratio, goal in rows:
+        print(f"| {what} | {s:.2f} | {cpu:.2f} | {ratio} | {goal} |")
     print_footer(t_start)
 
 
