@@ -72,8 +72,10 @@ def _literal_floor(t, amp, branch):
 def _hermite_node(herm, sub, node, a0, a1, b0, b1):
     """Floor ``(x_s, ẋ_s)`` at RK4 node ``node`` of substep ``sub``: the cubic Hermite interpolant
     of the knots ``(x_s, ẋ_s)`` at the period's start ``(a0, a1)`` and end ``(b0, b1)``."""
-    xs = herm[sub, node, 0, 0] * a0 + herm[sub, node, 0, 1] * a1 + herm[sub, node, 0, 2] * b0 + herm[sub, node, 0, 3] * b1
-    vs = herm[sub, node, 1, 0] * a0 + herm[sub, node, 1, 1] * a1 + herm[sub, node, 1, 2] * b0 + herm[sub, node, 1, 3] * b1
+    xs = (herm[sub, node, 0, 0] * a0 + herm[sub, node, 0, 1] * a1
+          + herm[sub, node, 0, 2] * b0 + herm[sub, node, 0, 3] * b1)
+    vs = (herm[sub, node, 1, 0] * a0 + herm[sub, node, 1, 1] * a1
+          + herm[sub, node, 1, 2] * b0 + herm[sub, node, 1, 3] * b1)
     return xs, vs
 
 
