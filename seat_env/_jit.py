@@ -13,9 +13,10 @@ __all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_VECTOR_TRUCK", 
 logger = logging.getLogger("seat_env")
 
 #: Seconds the first compile of one task's fused step and reset takes (cold ``make`` + ``reset`` +
-#: first ``step`` of a single env: 9.0-9.4 s PaperSeat, 11.5 s TruckSeat on the 2-core
-#: development machine, benchmarks/bench_startup.py).
-COMPILE_SECONDS = 12
+#: first ``step`` of a single env on the 2-core development machine, benchmarks/bench_startup.py:
+#: TruckSeat 11.5 s before the 2026-12-19 cuts, which took 23 % off the cold process's CPU time
+#: (PaperSeat 9.0-9.4 s, 12 %): about 9 s and 8 s when the machine is otherwise idle).
+COMPILE_SECONDS = 9
 #: The same for a truck vector env of 8 or more envs, whose vectorised physics kernel is inlined at
 #: numba's IR level (docs/model.md, "Integrator": 86 s measured on the development machine).
 COMPILE_SECONDS_VECTOR_TRUCK = 90
@@ -47,10 +48,16 @@ def serial_and_parallel(fn, **flags):
     return tuple(out)
 
 
-def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, **flags) -> dict:
+def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, inline: tuple = (),
+                   **flags) -> dict:
     """Compiled copies ``<name><suffix>`` of ``functions`` (``{global name: plain or jitted function}``,
     all of one module), without numba-IR inlining, that call each other's copies — and the
     ``overrides`` (``{global name: object}``) — instead of the originals.
+
+    The copies named in ``inline`` are IR-inlined into their callers instead (``inline="always"``):
+    for small helpers and wrappers called once, whose own compile (a numba pipeline, and LLVM
+    optimising and emitting again every callee linked into each level) costs more than typing
+    their body in the caller.
 
     What it is for: numba's ``inline="always"`` inlines at the IR level, which the vectorised
     truck kernel needs (LLVM does not inline across numba functions) but which costs most of the
@@ -58,6 +65,9 @@ def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, 
     functions, with the same arithmetic, that compile in a fraction of the time. The copies carry
     their own names, so numba's on-disk cache keeps them apart from the originals.
     """
+    unknown = set(inline) - set(functions)
+    if unknown:
+        raise ValueError(f"inline: names not among the functions copied: {sorted(unknown)}")
     py = {name: getattr(fn, "py_func", fn) for name, fn in functions.items()}
     scope = dict(next(iter(py.values())).__globals__)
     out = {}
@@ -66,7 +76,8 @@ def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, 
         clone.__qualname__ = clone.__name__
         clone.__doc__ = fn.__doc__
         clone.__module__ = fn.__module__
-        out[name] = njit(cache=True, error_model="numpy", **flags)(clone)
+        out[name] = njit(cache=True, error_model="numpy", inline="always" if name in inline else "never",
+                         **flags)(clone)
     scope.update(out)
     scope.update(overrides or {})
     return out

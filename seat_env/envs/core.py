@@ -241,7 +241,8 @@ class SeatSimulation(ViewOwner):
         mask = np.zeros(self.n, dtype=bool)
         mask[index] = True
         self.metrics.reset(mask)
-        self._knots_at(self.t, out=self.knots)  # every env's start knots (times unchanged elsewhere)
+        if self._external_excitation:  # a sweep's start knots come from the reset kernel (observe_reset)
+            self._knots_at(self.t, out=self.knots)  # every env's start knots (times unchanged elsewhere)
 
     def _knots_at(self, t: np.ndarray, out: np.ndarray) -> np.ndarray:
         z, zd = self.excitation.sample(t)
@@ -355,7 +356,7 @@ class SeatSimulation(ViewOwner):
         """Observations ``(len(index), n_obs)`` and step-info entries of envs just reset.
 
         Computed by the compiled :func:`seat_env.envs._shell.env_reset`, the step's own
-        measurement and observation code. Only the envs in ``index`` (all when None) are read,
+        measurement and observation code (which also sets a sweep's start knots). Only the envs in ``index`` (all when None) are read,
         and only their noise streams move, so an env's observations never depend on when the
         others reset.
         """
