@@ -162,7 +162,7 @@ def test_cli_compare_end_to_end(tmp_path, capsys):
             n_checked += 1
     assert n_checked >= 10
     md = (out / "summary.md").read_text()
-    assert "| smc_qft |" in md and "(1×)" in md and "SeatEnv/TruckSeatRandom-v0" in md
+    assert "| smc_qft |" in md and "(1×)" in md and task_id("TruckSeatRandom") in md
     for png in ("bars_PaperSeat.png", "bars_TruckSeatRandom.png", "traces_PaperSeat.png"):
         assert (out / png).stat().st_size > 1000, png
 

@@ -1,10 +1,10 @@
 """The environments' fused compiled step against the pieces it fuses, run one by one.
 
 The fused step (``seat_env.envs._shell``) evaluates the sweep, the physics kernel, the
-reference, the comfort filter, the reward and the streaming metrics in one call. Here each
-piece runs through its own public API instead (``excitation.sample``, ``truck_step`` /
-``seat_only_step``, ``reference.sample``, ``CausalWeighting``, ``episode_metrics`` on the
-recorded trace) and the results must agree: bit for bit where the same arithmetic runs, to
+reference, the comfort filter (and the chattering high-pass), the reward and the streaming
+metrics in one call. Here each piece runs through its own public API instead
+(``excitation.sample``, ``truck_step`` / ``seat_only_step``, ``reference.sample``,
+``CausalWeighting``, ``CausalSOS``, ``episode_metrics`` on the recorded trace) and the results must agree: bit for bit where the same arithmetic runs, to
 rounding where the fused step uses its own vectorisable ``exp``.
 """
 
@@ -21,7 +21,8 @@ from numba import njit
 from seat_env.dynamics.seat_only import seat_only_step
 from seat_env.dynamics.truck import truck_step
 from seat_env.envs import make_config
-from seat_env.metrics import CausalWeighting, episode_metrics
+from seat_env.metrics import CHATTER_FILTER_ORDER, CausalWeighting, episode_metrics
+from seat_env.metrics.weighting import CausalSOS, butter_highpass_sos
 
 N_STEPS = 400
 
@@ -43,6 +44,9 @@ def _drive(env_id: str, seed: int = 3, **kw):
     ("SeatEnv/TruckSeatRoad-v0", {}), ("SeatEnv/TruckSeatRandom-v0", {}),
     ("SeatEnv/PaperSeat-v0", dict(seat_force_law="nonlinear", sensor_noise=True, action_delay=2)),
     ("SeatEnv/TruckSeat-v0", dict(sensor_noise=True, action_delay=3)),
+    # the chattering term on the high-passed force (truck and seat-only force)
+    ("SeatEnv/TruckSeatBump-v0", dict(reward_weights={"chattering_signal": "force"})),
+    ("SeatEnv/PaperSeat-v0", dict(reward_weights={"chattering_signal": "force"})),
 ])
 def test_fused_step_equals_the_pieces(env_id, kw):
     env, sim, acts, steps, observations = _drive(env_id, **kw)
@@ -64,6 +68,7 @@ def test_fused_step_equals_the_pieces(env_id, kw):
     params = sim.params.copy()
     dt, n_sub = sim.dt, sim.n_sub
     comfort = CausalWeighting("Wk", 1.0 / dt, 1)
+    chatter_hp = CausalSOS(butter_highpass_sos(cfg.chattering_cutoff_hz, 1.0 / dt, CHATTER_FILTER_ORDER), 1)
     z, zd = exc.sample(np.zeros(1))
     knots0 = np.vstack([z, zd])
     prev = 0.0
@@ -99,7 +104,9 @@ def test_fused_step_equals_the_pieces(env_id, kw):
         e = (x_h - x_hd) / 0.01
         assert info["cost_comfort"] == w.comfort * (a_wk * a_wk)
         assert info["cost_tracking"] == w.tracking * (e * e)
-        assert info["cost_chattering"] == w.chattering * (u - prev) * (u - prev)
+        f_hp = chatter_hp.step(np.array([force]))[0]
+        ch = f_hp / sim.force_limit if w.chattering_signal == "force" else u - prev
+        assert info["cost_chattering"] == w.chattering * ch * ch
         assert info["cost_effort"] == w.effort * ((force / sim.force_limit) * (force / sim.force_limit))
         # the fused reward uses its own exp: within 2 ulp of libm's
         cost = info["cost_tracking"] + info["cost_comfort"] + info["cost_chattering"] + info["cost_effort"]
