@@ -381,10 +381,12 @@ _LOG_REWARD = {"form": "log", "tracking": 0.1, "comfort": 0.1, "chattering": 0.8
 #: v1 (TruckSeatRandom, TruckSeatBump): the log-cost reward with its chattering term on the
 #: high-passed actuator force, the chattering-energy metric's signal (docs/protocol.md, "Reward
 #: alignment"): on these tasks the locked cylinder's action never changes (no action-increment
-#: cost) while it transmits the road's high frequencies (10-60x smc_qft's chattering energy).
+#: cost) while it transmits the road's high frequencies (10x smc_qft's chattering energy on
+#: TruckSeatBump).
 #: Floors and weights chosen by the rank check on the validation seeds (a grid over the floors and
 #: the weight ratios): tracking in its log regime (floor 3 µm, below every error), chattering and
-#: effort near their quadratic regime (floors 4 % and 40 % of the force limit).
+#: effort near their quadratic regime (floors 4 % and 40 % of the force limit). Spearman 0.982
+#: (TruckSeatRandom) and 0.939 (TruckSeatBump) on the validation and the test seeds.
 _FORCE_CHATTER_REWARD = {"form": "log", "chattering_signal": "force", "tracking": 0.01, "comfort": 0.005,
                          "chattering": 1.0, "effort": 3.2, "tracking_floor": 3e-6, "chattering_floor": 0.04,
                          "effort_floor": 0.4}
