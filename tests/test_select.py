@@ -48,6 +48,7 @@ def test_the_pick_is_the_best_validation_run_not_the_best_test_run(tmp_path):
     iqm, lo, hi = sel["test_score_across_seeds"]["IQM"]
     assert lo <= iqm <= hi and iqm == pytest.approx(np.mean([1.2, 0.9, 1.0]), abs=0.15)
     assert meta["algo"] == "PPO" and meta["sweep"]["trial"] == "ppo_residual/TruckSeat/s1"
+    assert {"command", "wall_time_s", "machine", "seed"} <= set(meta)  # what train.agents' readers expect
 
 
 def test_no_runs_is_an_error_naming_them(tmp_path):

@@ -284,12 +284,13 @@ def test_learned_policy_matches_training_wrappers(tmp_path):
 
 def test_shipped_agents_load_by_name():
     from train.evaluate import evaluate, resolve_policy
+    from train.protocol import task_id
 
     for name in agents.available():
         pol = resolve_policy(f"learned:{name}")
         assert isinstance(pol, LearnedPolicy) and pol.residual is not None
         meta = agents.metadata(name)
-        assert meta["env_id"] == f"SeatEnv/{name}-v0"
+        assert meta["env_id"] == task_id(name)  # picked from the published sweep on the official ids
         assert (agents.AGENT_DIR / f"{name}.zip").stat().st_size < 2_000_000
         recs = evaluate(meta["env_id"], pol, 1, 10_000, env_kwargs={"episode_duration": 0.05}, progress=False)
         assert recs[0]["steps"] == 50

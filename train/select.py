@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
 import shutil
 import sys
 from pathlib import Path
@@ -96,6 +98,9 @@ def ship(out: str | Path, task: str, algorithm: str, rows: Sequence[Mapping[str,
     sweep_rec = next(r for r in read_results(out) if r["trial"] == best["trial"])
     meta.update({
         "name": task,
+        "wall_time_s": sweep_rec.get("wall_time_s"),
+        "wall_time_note": "the sweep trial's wall time: training, its evaluations and the protocol evaluation",
+        "machine": f"{platform.machine()} ({os.cpu_count()} cores), {platform.platform()}, one torch thread per trial",
         "command": command or f"python -m train.select {out} --algorithm {algorithm} --tasks {task} --ship",
         "sweep": {"dir": str(out), "trial": best["trial"], "algorithm": algorithm, "budget": sweep_rec["budget"],
                   "config": sweep_rec.get("config"), "versions": sweep_rec.get("versions"),
