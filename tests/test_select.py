@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from train import select as S
-from train.sweep import _slug
+from train.sweep import trial_dir
 
 
 def _sweep(tmp_path, test_scores):
@@ -14,7 +14,7 @@ def _sweep(tmp_path, test_scores):
     lines = []
     for seed, score in enumerate(test_scores):
         trial = f"ppo_residual/TruckSeat/s{seed}"
-        d = out / "trials" / _slug(trial) / "train"
+        d = trial_dir(out, trial)
         d.mkdir(parents=True)
         (d / "best_model.zip").write_bytes(f"model {seed}".encode())
         (d / "best_model_vecnormalize.npz").write_bytes(f"norm {seed}".encode())

@@ -28,7 +28,7 @@ import numpy as np
 from . import protocol
 from .agents import AGENT_DIR
 from .atomic import atomic_write_text
-from .sweep import _slug, read_results
+from .sweep import read_results, trial_dir
 
 __all__ = ["validation_scores", "select", "ship", "main"]
 
@@ -64,7 +64,7 @@ def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool
     ref = {(None if k == "null" else float(k)): v for k, v in cache[ref_key].items()}
     rows = []
     for r in runs:
-        model = out / "trials" / _slug(r["trial"]) / "train" / "best_model.zip"
+        model = trial_dir(out, r["trial"]) / "best_model.zip"
         key = f"{r['trial']}/validation"
         if key not in cache:
             if progress:

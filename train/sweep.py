@@ -50,7 +50,8 @@ import yaml
 
 from . import protocol
 
-__all__ = ["SweepError", "load_sweep", "plan_trials", "run_sweep", "read_results", "main", "LEARNED", "KEYS"]
+__all__ = ["SweepError", "load_sweep", "plan_trials", "run_order", "run_sweep", "read_results", "trial_dir", "main",
+           "LEARNED", "KEYS"]
 
 #: Learning algorithms of a sweep file: name -> (SB3 algorithm, residual on smc_qft).
 LEARNED = {"ppo": ("ppo", False), "sac": ("sac", False), "td3": ("td3", False),
@@ -225,6 +226,11 @@ def _slug(trial: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.=-]+", "_", trial.replace("/", "__"))
 
 
+def trial_dir(out: str | os.PathLike, trial: str) -> Path:
+    """Where a learned trial's training outputs live in a sweep's ``OUT`` (``best_model.zip`` etc.)."""
+    return Path(out) / "trials" / _slug(trial) / "train"
+
+
 def _versions() -> dict[str, str]:
     from .training import _versions as v
 
@@ -260,7 +266,7 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
     else:
         from .training import train
 
-        run_dir = Path(out_dir) / "trials" / _slug(trial["trial"]) / "train"
+        run_dir = trial_dir(out_dir, trial["trial"])
         best = train(trial["sb3_algo"], env_id, trial["base_config"], seed=int(trial["seed"]),
                      total_timesteps=int(trial["budget"]), out_dir=run_dir, overrides=trial["overrides"],
                      progress=False, verbose=0)
