@@ -107,11 +107,13 @@ def load_sweep(path: str | os.PathLike) -> dict[str, Any]:
             raise SweepError(f"sweep file {p.name}: unknown tier {tier!r}; tiers: {list(protocol.BUDGETS)}")
     if not isinstance(spec.setdefault("eval_env_kwargs", {}), dict):
         raise SweepError(f"sweep file {p.name}: eval_env_kwargs must be a mapping")
+    import gymnasium as gym
+
     from seat_env.envs.config import make_config
 
     for t in spec["tasks"]:  # the evaluation cells' configs, checked here (the reference runs in a Ray task)
-        try:
-            make_config(t, int(protocol.task_id(t).rsplit("-v", 1)[1]), **spec["eval_env_kwargs"])
+        try:  # the official id's registered (task, version), as gym.make builds the env from them
+            make_config(**gym.spec(protocol.task_id(t)).kwargs, **spec["eval_env_kwargs"])
         except (TypeError, ValueError) as exc:
             raise SweepError(f"sweep file {p.name}: eval_env_kwargs on {t}: {exc}") from None
     refs = _baselines()

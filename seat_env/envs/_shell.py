@@ -558,6 +558,7 @@ def env_reset(W, P, C, obs, info, noise, index):
     The shell has set their state and time (and the start knots of an excitation it samples);
     this computes a sweep's start knots, evaluates the model's outputs at that state (actuator
     command 0, by the same right-hand side as the physics step), the reference and the sweep
-    frequency, then the same measurement rows and observation gather as a step. Only the envs in ``index`` are touched (their noise positions advance by one).
+    frequency, then the same measurement rows and observation gather as a step. Only the envs
+    in ``index`` are touched (their noise positions advance by one).
     """
     RESET_KERNELS["truck" if C[C_TRUCK] != 0.0 else "seat_only"](W, P, C, obs, info, noise, index)

@@ -356,9 +356,9 @@ class SeatSimulation(ViewOwner):
         """Observations ``(len(index), n_obs)`` and step-info entries of envs just reset.
 
         Computed by the compiled :func:`seat_env.envs._shell.env_reset`, the step's own
-        measurement and observation code (which also sets a sweep's start knots). Only the envs in ``index`` (all when None) are read,
-        and only their noise streams move, so an env's observations never depend on when the
-        others reset.
+        measurement and observation code (which also sets a sweep's start knots). Only the envs
+        in ``index`` (all when None) are read, and only their noise streams move, so an env's
+        observations never depend on when the others reset.
         """
         idx = np.arange(self.n) if index is None else np.asarray(index, dtype=np.int64)
         RESET_KERNELS[self.config.model](self.W, self.params, self.C, self.last_obs, self._info, self._noise, idx)
