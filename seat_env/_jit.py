@@ -13,10 +13,9 @@ __all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_VECTOR_TRUCK", 
 logger = logging.getLogger("seat_env")
 
 #: Seconds the first compile of one task's fused step and reset takes (cold ``make`` + ``reset`` +
-#: first ``step`` of a single env on the 2-core development machine, benchmarks/bench_startup.py:
-#: TruckSeat 11.5 s before the 2026-12-19 cuts, which took 23 % off the cold process's CPU time
-#: (PaperSeat 9.0-9.4 s, 12 %): about 9 s and 8 s when the machine is otherwise idle).
-COMPILE_SECONDS = 9
+#: first ``step`` of a single env, benchmarks/bench_startup.py, on the 2-core VM when idle:
+#: TruckSeat 15.4 s, PaperSeat 14.2 s on its AMD EPYC host of 2026-12-19; less on a faster machine).
+COMPILE_SECONDS = 15
 #: The same for a truck vector env of 8 or more envs, whose vectorised physics kernel is inlined at
 #: numba's IR level (docs/model.md, "Integrator": 86 s measured on the development machine).
 COMPILE_SECONDS_VECTOR_TRUCK = 90

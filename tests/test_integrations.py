@@ -48,6 +48,17 @@ def test_module_qualified_id_in_a_fresh_process():
     assert out.stdout.splitlines() == ["plain: not found", "SeatEnv (12,)"]
 
 
+def test_import_registers_without_loading_the_simulation_stack():
+    """``import seat_env`` registers every id but loads neither numba, scipy nor torch (the
+    simulation modules load on the first ``make``), so registration stays cheap."""
+    code = ("import sys, gymnasium as gym, seat_env\n"
+            "print(all(i in gym.registry for i in seat_env.envs.REGISTERED_IDS))\n"
+            "print(sorted(m for m in ('numba', 'scipy', 'torch', 'seat_env.road') if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines() == ["True", "[]"]
+
+
 # ---------------------------------------------------------------------------- SB3
 def test_sb3_batched_adapter_recipe():
     from stable_baselines3 import PPO

@@ -112,12 +112,20 @@ def test_a_failing_trial_is_recorded_and_the_others_run(tmp_path):
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--no-progress"]) == 1  # the errored ones re-run
 
 
-@pytest.mark.parametrize("name", ["smoke", "short", "standard"])
+SHIPPED_SWEEPS = {"smoke": 4, "short": 4 * 5 * 5 + 6 * 5, "standard": 4 * 5 * 5 + 6 * 5,
+                  "residual_variants": 2 * 5 * 5 + 5, "residual_standard": 5 * 5 + 5}
+
+
+def test_every_shipped_sweep_file_is_counted():
+    assert sorted(p.stem for p in (ROOT / "train" / "sweeps").glob("*.yaml")) == sorted(SHIPPED_SWEEPS)
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED_SWEEPS))
 def test_shipped_sweep_files_plan(name):
     spec = sweep.load_sweep(ROOT / "train" / "sweeps" / f"{name}.yaml")
     trials = sweep.plan_trials(spec)
     sweep._check_overrides(trials)
-    assert len(trials) == {"smoke": 4, "short": 4 * 5 * 5 + 6 * 5, "standard": 4 * 5 * 5 + 6 * 5}[name]
+    assert len(trials) == SHIPPED_SWEEPS[name]
 
 
 def test_tasks_option_refuses_a_task_the_file_lacks(tmp_path, capsys):
@@ -138,3 +146,53 @@ def test_run_order_puts_references_first_then_seed_by_seed():
     assert seeds == sorted(seeds)
     first = [t["trial"] for t in order if t["kind"] == "learned"][:4 * 5]  # seed 0 of every algorithm x task
     assert len({t.split("/")[0] for t in first}) == 4 and len({t.split("/")[1] for t in first}) == 5
+
+
+@pytest.mark.slow
+def test_address_runs_the_sweep_on_an_existing_cluster(tmp_path):
+    """``--address HOST:PORT`` runs the smoke sweep on a Ray cluster started apart (``ray start
+    --head``, as docs/protocol.md tells a user), and the results land on the driver's ``--out``."""
+    import os
+    import shutil
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import tempfile
+    import time
+
+    pytest.importorskip("ray")
+    ray_cli = shutil.which("ray") or str(Path(sys.executable).with_name("ray"))
+    with socket.socket() as s:  # a free port for the head's GCS
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    temp_dir = tempfile.mkdtemp(prefix="ray_", dir="/tmp")  # short: Ray's socket paths have a length limit
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    head = subprocess.Popen([ray_cli, "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false",
+                             f"--temp-dir={temp_dir}", "--block"], env=env, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while True:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                assert head.poll() is None and time.monotonic() < deadline, "ray start --head did not come up"
+                time.sleep(1)
+        out = tmp_path / "out"
+        run = subprocess.run([sys.executable, "-m", "train.cli", "sweep", str(SMOKE), "--out", str(out),
+                              "--address", f"127.0.0.1:{port}", "--no-progress"], cwd=ROOT, env=env,
+                             capture_output=True, text=True, timeout=900)
+        assert run.returncode == 0, run.stderr[-3000:]
+        lines = [json.loads(x) for x in (out / "results.jsonl").read_text().splitlines()]
+        assert sorted(r["trial"] for r in lines) == ["ppo/PaperSeat/s0", "ppo/PaperSeat/s1",
+                                                     "ppo_residual/PaperSeat/s0", "ppo_residual/PaperSeat/s1"]
+        assert all(r["status"] == "ok" for r in lines)
+    finally:
+        os.killpg(head.pid, signal.SIGTERM)  # --block: the head stops the Ray processes it started
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+        shutil.rmtree(temp_dir, ignore_errors=True)

@@ -23,7 +23,6 @@ from typing import Any
 import numpy as np
 
 from ..params import ModelParams
-from ..road import EXCITATIONS, REFERENCES, make_excitation, make_reference
 
 __all__ = ["TaskConfig", "TASK_DEFAULTS", "TASK_VERSIONS", "RewardWeights", "SensorNoise", "make_config", "MAX_REWARD_WEIGHT",
            "CHATTERING_SIGNALS", "MAX_SUBSTEPS", "MAX_CONTROL_PERIOD", "MAX_EPISODE_DURATION"]
@@ -266,6 +265,10 @@ class TaskConfig:
     tire_contact: str = "bilateral"
 
     def __post_init__(self) -> None:
+        # seat_env.road imports numba and scipy (most of a second): loaded when a config is first
+        # built, not on ``import seat_env`` (registration only)
+        from ..road import EXCITATIONS, REFERENCES
+
         def put(name: str, value: Any) -> None:
             object.__setattr__(self, name, value)
 
@@ -328,6 +331,8 @@ class TaskConfig:
 
     def _check_road(self) -> None:
         """Build the excitation and the reference once, so bad kwargs fail here, naming the option."""
+        from ..road import EXCITATIONS, REFERENCES, make_excitation, make_reference
+
         kwargs = self.excitation_arguments()
         for option, build, registry, name, kw in (
                 ("excitation_kwargs", make_excitation, EXCITATIONS, self.excitation, kwargs),
@@ -346,6 +351,8 @@ class TaskConfig:
     def excitation_arguments(self) -> dict[str, Any]:
         """The excitation's keyword arguments: ``excitation_kwargs``, and for an excitation of a
         finite ``duration`` not given there, the episode plus two control periods."""
+        from ..road import EXCITATIONS
+
         kwargs = dict(self.excitation_kwargs)
         if "duration" in inspect.signature(EXCITATIONS[self.excitation]).parameters and "duration" not in kwargs:
             kwargs["duration"] = self.episode_duration + 2 * self.control_period
