@@ -74,6 +74,27 @@ def test_protocol_seeds_are_disjoint_from_training_and_compare():
         P.task_id("Nope")
 
 
+def test_validation_cells_are_other_conditions_than_the_test_cells():
+    """On a deterministic task an episode does not depend on its seed: validation must differ
+    from test by its conditions (seat masses), or a choice made on validation is made on test."""
+    import gymnasium as gym
+
+    for task in P.OFFICIAL_TASKS:
+        val, test = P.cells(task, "validation"), P.cells(task, "test")
+        if task == "TruckSeatRandom":  # masses drawn per episode: the seeds differ
+            assert val == test and "seat_mass" not in val[0]["env_kwargs"]
+            continue
+        v = {c["env_kwargs"]["seat_mass"] for c in val}
+        t = {c["env_kwargs"]["seat_mass"] for c in test}
+        assert t == set(P.SEAT_MASSES) and v == set(P.VALIDATION_SEAT_MASSES) and not v & t
+    # both inside the design interval [m_hmin, m_hmax] the controllers are built for
+    nominal = gym.make(P.task_id("TruckSeat")).unwrapped.sim.nominal_params()
+    lo, hi = nominal["m_h_min"], nominal["m_h_max"]
+    assert all(lo <= m <= hi for m in P.SEAT_MASSES + P.VALIDATION_SEAT_MASSES)
+    with pytest.raises(ValueError, match="split"):
+        P.cells("TruckSeat", "train")
+
+
 # --------------------------------------------------------------------------- rliable estimators
 def test_iqm_is_the_mean_of_the_middle_half():
     x = np.array([9.0, 1, 2, 3, 4, 5, 6, 100])

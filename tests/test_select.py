@@ -30,9 +30,11 @@ def test_the_pick_is_the_best_validation_run_not_the_best_test_run(tmp_path):
     out = _sweep(tmp_path, [1.2, 0.9, 1.0])
     # validation scores (cached as validation_scores stores them): seed 1 is best on validation,
     # seed 0 on test; the pick must be seed 1
-    cache = {"reference/TruckSeat/validation": {"70.0": {}}}
+    tag = S.validation_tag("TruckSeat")
+    assert tag == "validation[55.0x1,75.0x1,95.0x1]"  # the validation cells' seat masses, not the test's
+    cache = {f"reference/TruckSeat/{tag}": {"75.0": {}}}
     for seed, v in enumerate([0.95, 1.05, 1.05]):
-        cache[f"ppo_residual/TruckSeat/s{seed}/validation"] = {"score": v, "ratios": {}, "failed": False}
+        cache[f"ppo_residual/TruckSeat/s{seed}/{tag}"] = {"score": v, "ratios": {}, "failed": False}
     (out / S.SELECTION).write_text(json.dumps(cache))
     rows = S.validation_scores(out, "ppo_residual", "TruckSeat", progress=False)
     assert [r["seed"] for r in rows] == [0, 1, 2]
@@ -56,3 +58,29 @@ def test_no_runs_is_an_error_naming_them(tmp_path):
     with pytest.raises(ValueError, match="no finished 'sac' runs on 'TruckSeat'"):
         S.validation_scores(out, "sac", "TruckSeat", progress=False)
     assert S.main([str(out), "--algorithm", "sac", "--tasks", "TruckSeat"]) == 2
+
+
+def test_a_variant_is_selected_apart_from_the_default_runs(tmp_path):
+    out = _sweep(tmp_path, [1.0, 1.0])
+    lines = [json.loads(x) for x in (out / "results.jsonl").read_text().splitlines()]
+    extra = []
+    for seed in (0, 1):
+        trial = f"ppo_residual[small]/TruckSeat/s{seed}"
+        d = trial_dir(out, trial)
+        d.mkdir(parents=True)
+        (d / "best_model.zip").write_bytes(f"small {seed}".encode())
+        (d / "best_model.json").write_text(json.dumps({"algo": "PPO", "seed": seed}))
+        extra.append({**lines[seed], "trial": trial, "variant": "small", "score": 0.5})
+    (out / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines + extra))
+    tag = S.validation_tag("TruckSeat")
+    cache = {f"reference/TruckSeat/{tag}": {"75.0": {}}}
+    for r in lines + extra:
+        cache[f"{r['trial']}/{tag}"] = {"score": 1.0, "ratios": {}, "failed": False}
+    (out / S.SELECTION).write_text(json.dumps(cache))
+    small = S.validation_scores(out, "ppo_residual", "TruckSeat", progress=False, variant="small")
+    assert [r["trial"] for r in small] == ["ppo_residual[small]/TruckSeat/s0", "ppo_residual[small]/TruckSeat/s1"]
+    assert [r["test_score"] for r in small] == [0.5, 0.5]
+    default = S.validation_scores(out, "ppo_residual", "TruckSeat", progress=False)
+    assert [r["trial"] for r in default] == ["ppo_residual/TruckSeat/s0", "ppo_residual/TruckSeat/s1"]
+    with pytest.raises(ValueError, match=r"ppo_residual\[big\]"):
+        S.validation_scores(out, "ppo_residual", "TruckSeat", progress=False, variant="big")

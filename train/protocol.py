@@ -41,7 +41,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 __all__ = ["OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE_METRICS", "IMPROVEMENT_CAP", "DEGRADATION_FLOOR",
-           "SEAT_MASSES", "EPISODES", "SPLITS", "SEED_BASE", "TRAINING_SEEDS", "BUDGETS", "N_BOOTSTRAP",
+           "SEAT_MASSES", "VALIDATION_SEAT_MASSES", "SPLIT_SEAT_MASSES", "EPISODES", "SPLITS", "SEED_BASE", "TRAINING_SEEDS", "BUDGETS", "N_BOOTSTRAP",
            "task_id", "cells", "seeds", "evaluate_task", "cell_means", "task_score", "iqm", "interval_estimates",
            "probability_of_improvement", "performance_profile", "spearman", "ALIGNMENT_POLICIES",
            "reward_alignment", "main"]
@@ -63,8 +63,14 @@ SCORE_METRICS = ("tracking_rms", "chattering_energy", "peak_force", "awk_rms")
 IMPROVEMENT_CAP = 2.0
 #: Smallest ratio one metric of one cell can give (keeps the score finite and > 0).
 DEGRADATION_FLOOR = 100.0
-#: Seat (driver-plus-seat) masses, kg: the chapter's m_hmin, simulated mass and m_hmax.
+#: Seat (driver-plus-seat) masses of the test cells, kg: the chapter's m_hmin, simulated mass and m_hmax.
 SEAT_MASSES = (50.0, 70.0, 100.0)
+#: Seat masses of the validation cells, kg: inside the same design interval [m_hmin, m_hmax] and
+#: none of the test masses, so a choice made on validation is made on other episodes even where
+#: an episode does not depend on its seed (PaperSeat, TruckSeat, TruckSeatBump).
+VALIDATION_SEAT_MASSES = (55.0, 75.0, 95.0)
+#: Seat masses of each split's cells.
+SPLIT_SEAT_MASSES: dict[str, tuple[float, ...]] = {"validation": VALIDATION_SEAT_MASSES, "test": SEAT_MASSES}
 #: Episodes per cell: 1 on the deterministic tasks; on the randomised ones the number that puts the
 #: 95 % CI of each target metric of smc_qft within +-5 % of its mean (measured, docs/protocol.md).
 EPISODES: dict[str, int] = {"PaperSeat": 1, "TruckSeat": 1, "TruckSeatBump": 1, "TruckSeatRoad": 16,
@@ -116,13 +122,15 @@ def _task_name(task: str) -> str:
     return name
 
 
-def cells(task: str) -> list[dict[str, Any]]:
-    """The evaluation cells of a task: ``[{"env_kwargs": {...}, "episodes": n}, ...]``."""
+def cells(task: str, split: str = "test") -> list[dict[str, Any]]:
+    """The evaluation cells of a task on a split: ``[{"env_kwargs": {...}, "episodes": n}, ...]``
+    (one per seat mass of :data:`SPLIT_SEAT_MASSES`, or one drawn-mass cell on TruckSeatRandom)."""
     name = _task_name(task)
+    seeds(split)  # names an unknown split
     n = EPISODES[name]
     if name == "TruckSeatRandom":  # the mass is drawn per episode from the randomisation box
         return [{"env_kwargs": {}, "episodes": n}]
-    return [{"env_kwargs": {"seat_mass": m}, "episodes": n} for m in SEAT_MASSES]
+    return [{"env_kwargs": {"seat_mass": m}, "episodes": n} for m in SPLIT_SEAT_MASSES[split]]
 
 
 def seeds(split: str) -> int:
@@ -145,7 +153,7 @@ def evaluate_task(task: str, policy: Any, split: str = "test", *, policy_kwargs:
     tid = env_id or task_id(task)
     name = _task_name(task)
     recs: list[dict] = []
-    for cell in cells(name):
+    for cell in cells(name, split):
         recs += evaluate(tid, policy, cell["episodes"], seeds(split), env_kwargs={**cell["env_kwargs"],
                          **dict(env_kwargs or {})}, progress=progress, algo=algo, policy_kwargs=policy_kwargs,
                          policy_name=policy_name, extra={"task": name, "split": split})

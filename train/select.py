@@ -30,31 +30,42 @@ from .agents import AGENT_DIR
 from .atomic import atomic_write_text
 from .sweep import read_results, trial_dir
 
-__all__ = ["validation_scores", "select", "ship", "main"]
+__all__ = ["validation_tag", "validation_scores", "select", "ship", "main"]
 
 SELECTION = "selection.json"
 
 
-def _runs(out: Path, algorithm: str, task: str) -> list[dict[str, Any]]:
+def _runs(out: Path, algorithm: str, task: str, variant: str = "default") -> list[dict[str, Any]]:
     runs = [r for r in read_results(out) if r.get("status") == "ok" and r["algorithm"] == algorithm
-            and r["task"] == task and r.get("variant") in (None, "default") and r.get("seed") is not None]
+            and r["task"] == task and (r.get("variant") or "default") == variant and r.get("seed") is not None]
     return sorted(runs, key=lambda r: r["seed"])
 
 
-def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool = True) -> list[dict[str, Any]]:
-    """Every training seed's run of ``algorithm`` on ``task`` in sweep ``out``, scored on the validation seeds.
+def validation_tag(task: str) -> str:
+    """``validation[<seat mass>x<episodes>,...]``: the validation cells of ``task``, part of every key of
+    ``selection.json``, so scores of another protocol's validation cells are never reused."""
+    return "validation[" + ",".join(f"{c['env_kwargs'].get('seat_mass', 'drawn')}x{c['episodes']}"
+                                    for c in protocol.cells(task, "validation")) + "]"
+
+
+def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool = True,
+                      variant: str = "default") -> list[dict[str, Any]]:
+    """Every training seed's run of ``algorithm`` (its ``variant`` of the sweep file) on ``task`` in
+    sweep ``out``, scored on the validation cells.
 
     Returns ``[{"trial", "seed", "model", "validation_score", "validation_ratios", "test_score",
     "test_ratios"}]`` by seed. The scores of a finished call are kept in ``out/selection.json`` and
     reused (a re-run evaluates only what is new).
     """
     out = Path(out)
-    runs = _runs(out, algorithm, task)
+    runs = _runs(out, algorithm, task, variant)
     if not runs:
-        raise ValueError(f"{out}: no finished {algorithm!r} runs on {task!r} in {out / 'results.jsonl'}")
+        label = algorithm if variant == "default" else f"{algorithm}[{variant}]"
+        raise ValueError(f"{out}: no finished {label!r} runs on {task!r} in {out / 'results.jsonl'}")
     store = out / SELECTION
     cache = json.loads(store.read_text(encoding="utf-8")) if store.is_file() else {}
-    ref_key = f"reference/{task}/validation"
+    cells = validation_tag(task)
+    ref_key = f"reference/{task}/{cells}"
     if ref_key not in cache:
         if progress:
             print(f"[select] {task}: {protocol.REFERENCE} on the validation seeds", file=sys.stderr, flush=True)
@@ -65,7 +76,7 @@ def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool
     rows = []
     for r in runs:
         model = trial_dir(out, r["trial"]) / "best_model.zip"
-        key = f"{r['trial']}/validation"
+        key = f"{r['trial']}/{cells}"
         if key not in cache:
             if progress:
                 print(f"[select] {r['trial']}: validation seeds", file=sys.stderr, flush=True)
@@ -106,8 +117,10 @@ def ship(out: str | Path, task: str, algorithm: str, rows: Sequence[Mapping[str,
                   "config": sweep_rec.get("config"), "versions": sweep_rec.get("versions"),
                   "wall_time_s": sweep_rec.get("wall_time_s")},
         "selection": {
-            "rule": "best protocol score on the validation seeds (train.protocol.SEED_BASE['validation'] + j) "
-                    "among the training seeds; test seeds never used for the choice",
+            "rule": "best protocol score on the validation cells (seat masses train.protocol.VALIDATION_SEAT_MASSES, "
+                    "seeds train.protocol.SEED_BASE['validation'] + j) among the training seeds; "
+                    "the test cells never used for the choice",
+            "validation_cells": validation_tag(task),
             "chosen_seed": best["seed"],
             "per_seed": [{k: r[k] for k in ("seed", "validation_score", "test_score", "test_failed")} for r in rows],
             "test_score_of_chosen": best["test_score"], "test_ratios_of_chosen": best["test_ratios"],
@@ -132,6 +145,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m train.select", description=__doc__.splitlines()[0])
     ap.add_argument("dir", metavar="DIR", help="a sweep's --out")
     ap.add_argument("--algorithm", default="ppo_residual")
+    ap.add_argument("--variant", default="default", help="the algorithm's variant in the sweep file")
     ap.add_argument("--tasks", nargs="+", default=None, metavar="TASK")
     ap.add_argument("--ship", action="store_true", help="copy each task's pick into train/agents/<task>.*")
     args = ap.parse_args(argv)
@@ -140,7 +154,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                  key=list(protocol.OFFICIAL_TASKS).index)
     for task in tasks:
         try:
-            rows = validation_scores(out, args.algorithm, task)
+            rows = validation_scores(out, args.algorithm, task, variant=args.variant)
         except ValueError as exc:
             print(f"train.select: error: {exc}", file=sys.stderr)
             return 2
@@ -148,7 +162,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{task}: " + ", ".join(f"s{r['seed']} val {r['validation_score']:.3f} / test {r['test_score']:.3f}"
                                       for r in rows) + f"  -> seed {best['seed']}")
         if args.ship:
-            print(f"  shipped {ship(out, task, args.algorithm, rows)}")
+            label, opt = args.algorithm, ""
+            if args.variant != "default":
+                label, opt = f"{args.algorithm}[{args.variant}]", f" --variant {args.variant}"
+            command = f"python -m train.select {out} --algorithm {args.algorithm}{opt} --tasks {task} --ship"
+            print(f"  shipped {ship(out, task, label, rows, command=command)}")
     return 0
 
 
