@@ -222,7 +222,8 @@ def test_shipped_agents_load_without_unpickling_and_act_as_sb3_loads_them(monkey
     assert names and not list(agents.AGENT_DIR.glob("*.pkl"))
     reference = {}
     for name in names:  # SB3's own loader (unpickles the trusted shipped files) for the comparison
-        reference[name] = sb3.PPO.load(str(agents.resolve(name)), device="cpu")
+        algo = getattr(sb3, agents.metadata(name)["algo"])  # the sidecar names the SB3 class (PPO, SAC)
+        reference[name] = algo.load(str(agents.resolve(name)), device="cpu")
     with monkeypatch.context() as m:
         _no_unpickling(m)
         loaded = {name: agents.load(name) for name in names}

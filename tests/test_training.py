@@ -291,7 +291,9 @@ def test_shipped_agents_load_by_name():
         assert isinstance(pol, LearnedPolicy) and pol.residual is not None
         meta = agents.metadata(name)
         assert meta["env_id"] == task_id(name)  # picked from the published sweep on the official ids
-        assert (agents.AGENT_DIR / f"{name}.zip").stat().st_size < 2_000_000
+        # small enough to ship in the repo: a residual-SAC zip ([256, 256] actor, two critics, their
+        # targets and three Adam states, all SB3's loader needs) is 3.1 MB, a PPO one 0.15 MB
+        assert (agents.AGENT_DIR / f"{name}.zip").stat().st_size < 4_000_000
         recs = evaluate(meta["env_id"], pol, 1, 10_000, env_kwargs={"episode_duration": 0.05}, progress=False)
         assert recs[0]["steps"] == 50
 

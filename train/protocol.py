@@ -41,7 +41,8 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 __all__ = ["OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE_METRICS", "IMPROVEMENT_CAP", "DEGRADATION_FLOOR",
-           "SEAT_MASSES", "VALIDATION_SEAT_MASSES", "SPLIT_SEAT_MASSES", "EPISODES", "SPLITS", "SEED_BASE", "TRAINING_SEEDS", "BUDGETS", "N_BOOTSTRAP",
+           "SEAT_MASSES", "VALIDATION_SEAT_MASSES", "SPLIT_SEAT_MASSES", "EPISODES", "SPLITS", "SEED_BASE",
+           "TRAINING_SEEDS", "BUDGETS", "N_BOOTSTRAP",
            "task_id", "cells", "seeds", "evaluate_task", "cell_means", "task_score", "iqm", "interval_estimates",
            "probability_of_improvement", "performance_profile", "spearman", "ALIGNMENT_POLICIES",
            "reward_alignment", "main"]

@@ -1,9 +1,10 @@
-"""``python -m train.select DIR``: pick a sweep's model per task on the validation seeds, and ship it.
+"""``python -m train.select DIR``: pick a sweep's model per task on the validation cells, and ship it.
 
 The protocol (docs/protocol.md) keeps two held-out splits: choices are made on ``validation``,
 results are reported on ``test``. A sweep (``seat-env sweep``) scores every trial on its file's
 split (``test`` for the published sweeps); this picks, among the training seeds of one algorithm
-on one task, the run whose model scores best on the **validation** seeds, and with ``--ship``
+on one task, the run whose model scores best on the **validation** cells (other seat masses
+and seeds than the test cells), and with ``--ship``
 copies it into ``train/agents/<task>.*`` (a ``learned:<task>`` policy) with a sidecar that states
 the across-seed distribution it was drawn from: every seed's validation and test score, the
 test scores' IQM with its 95 % stratified-bootstrap CI, and the chosen run's test score and
@@ -68,7 +69,7 @@ def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool
     ref_key = f"reference/{task}/{cells}"
     if ref_key not in cache:
         if progress:
-            print(f"[select] {task}: {protocol.REFERENCE} on the validation seeds", file=sys.stderr, flush=True)
+            print(f"[select] {task}: {protocol.REFERENCE} on the validation cells", file=sys.stderr, flush=True)
         recs = protocol.evaluate_task(task, protocol.REFERENCE, "validation")
         cache[ref_key] = {("null" if k is None else str(k)): v for k, v in protocol.cell_means(recs).items()}
         atomic_write_text(store, json.dumps(cache, indent=1, default=float))
@@ -79,7 +80,7 @@ def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool
         key = f"{r['trial']}/{cells}"
         if key not in cache:
             if progress:
-                print(f"[select] {r['trial']}: validation seeds", file=sys.stderr, flush=True)
+                print(f"[select] {r['trial']}: validation cells", file=sys.stderr, flush=True)
             algo = str(json.loads(model.with_suffix(".json").read_text(encoding="utf-8"))["algo"])
             recs = protocol.evaluate_task(task, f"sb3:{model}", "validation", algo=algo, policy_name=r["trial"])
             sc = protocol.task_score(recs, ref)
