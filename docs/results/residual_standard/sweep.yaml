@@ -1,0 +1,15 @@
+# The protocol's standard tier (300 000 decisions) for residual PPO with the conservative recipe of
+# train/sweeps/residual_variants.yaml (docs/results.md, "Residual variants"): does a longer budget
+# move it past smc_qft? Every official task, training seeds 0-4, test seeds.
+name: residual_standard
+tier: standard
+split: test
+tasks: [PaperSeat, TruckSeat, TruckSeatRandom, TruckSeatRoad, TruckSeatBump]
+seeds: [0, 1, 2, 3, 4]
+algorithms:
+  - name: ppo_residual
+    variants:
+      conservative: {residual.scale: 0.05, residual.obs_baseline_action: true, zero_init: true,
+                     policy_kwargs.log_std_init: -2.5, algo_kwargs.use_sde: false,
+                     algo_kwargs.learning_rate: 1.0e-4, algo_kwargs.n_epochs: 5, algo_kwargs.batch_size: 512}
+  - smc_qft
