@@ -29,6 +29,7 @@ import numpy as np
 from . import protocol
 from .agents import AGENT_DIR
 from .atomic import atomic_write_text
+from .report import algorithm_label
 from .sweep import read_results, trial_dir
 
 __all__ = ["validation_tag", "validation_scores", "select", "ship", "main"]
@@ -61,7 +62,7 @@ def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool
     out = Path(out)
     runs = _runs(out, algorithm, task, variant)
     if not runs:
-        label = algorithm if variant == "default" else f"{algorithm}[{variant}]"
+        label = algorithm_label({"algorithm": algorithm, "variant": variant})
         raise ValueError(f"{out}: no finished {label!r} runs on {task!r} in {out / 'results.jsonl'}")
     store = out / SELECTION
     cache = json.loads(store.read_text(encoding="utf-8")) if store.is_file() else {}
@@ -163,10 +164,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{task}: " + ", ".join(f"s{r['seed']} val {r['validation_score']:.3f} / test {r['test_score']:.3f}"
                                       for r in rows) + f"  -> seed {best['seed']}")
         if args.ship:
-            label, opt = args.algorithm, ""
-            if args.variant != "default":
-                label, opt = f"{args.algorithm}[{args.variant}]", f" --variant {args.variant}"
+            opt = "" if args.variant == "default" else f" --variant {args.variant}"
             command = f"python -m train.select {out} --algorithm {args.algorithm}{opt} --tasks {task} --ship"
+            label = algorithm_label({"algorithm": args.algorithm, "variant": args.variant})
             print(f"  shipped {ship(out, task, label, rows, command=command)}")
     return 0
 
