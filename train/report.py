@@ -23,14 +23,9 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from . import protocol
-from .sweep import read_results
+from .sweep import algorithm_label, read_results
 
 __all__ = ["algorithm_label", "score_table", "better_on_all", "build_report", "main"]
-
-
-def algorithm_label(rec: Mapping[str, Any]) -> str:
-    v = rec.get("variant")
-    return rec["algorithm"] if v in (None, "default") else f"{rec['algorithm']}[{v}]"
 
 
 def score_table(results: Sequence[Mapping[str, Any]]) -> tuple[list[str], dict[str, dict[str, list[dict]]]]:

@@ -29,8 +29,7 @@ import numpy as np
 from . import protocol
 from .agents import AGENT_DIR
 from .atomic import atomic_write_text
-from .report import algorithm_label
-from .sweep import read_results, trial_dir
+from .sweep import algorithm_label, cell_means_of, read_results, reference_cells, trial_dir
 
 __all__ = ["validation_tag", "validation_scores", "select", "ship", "main"]
 
@@ -71,10 +70,9 @@ def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool
     if ref_key not in cache:
         if progress:
             print(f"[select] {task}: {protocol.REFERENCE} on the validation cells", file=sys.stderr, flush=True)
-        recs = protocol.evaluate_task(task, protocol.REFERENCE, "validation")
-        cache[ref_key] = {("null" if k is None else str(k)): v for k, v in protocol.cell_means(recs).items()}
+        cache[ref_key] = reference_cells(task, "validation", {})
         atomic_write_text(store, json.dumps(cache, indent=1, default=float))
-    ref = {(None if k == "null" else float(k)): v for k, v in cache[ref_key].items()}
+    ref = cell_means_of(cache[ref_key])
     rows = []
     for r in runs:
         model = trial_dir(out, r["trial"]) / "best_model.zip"

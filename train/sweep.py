@@ -50,8 +50,8 @@ import yaml
 
 from . import protocol
 
-__all__ = ["SweepError", "load_sweep", "plan_trials", "run_order", "run_sweep", "read_results", "trial_dir", "main",
-           "LEARNED", "KEYS"]
+__all__ = ["SweepError", "load_sweep", "plan_trials", "run_order", "run_sweep", "read_results", "trial_dir",
+           "algorithm_label", "reference_cells", "cell_means_of", "main", "LEARNED", "KEYS"]
 
 #: Learning algorithms of a sweep file: name -> (SB3 algorithm, residual on smc_qft).
 LEARNED = {"ppo": ("ppo", False), "sac": ("sac", False), "td3": ("td3", False),
@@ -169,6 +169,12 @@ def _training_config(entry: Mapping[str, Any], task: str, variant: Mapping[str, 
     return algo, cfg, overrides
 
 
+def algorithm_label(rec: Mapping[str, Any]) -> str:
+    """An algorithm as results and reports name it: its entry name, with ``[variant]`` unless default."""
+    v = rec.get("variant")
+    return rec["algorithm"] if v in (None, "default") else f"{rec['algorithm']}[{v}]"
+
+
 def _key(*parts: Any) -> str:
     return "/".join(str(p) for p in parts)
 
@@ -189,7 +195,8 @@ def plan_trials(spec: Mapping[str, Any]) -> list[dict[str, Any]]:
                 algo, cfg, overrides = _training_config(entry, task, over or {})
                 budget = int(entry.get("budget") or spec.get("budget") or protocol.BUDGETS[spec["tier"]])
                 for seed in spec["seeds"]:
-                    trials.append({"trial": _key(name if vname == "default" else f"{name}[{vname}]", task, f"s{seed}"),
+                    label = algorithm_label({"algorithm": name, "variant": vname})
+                    trials.append({"trial": _key(label, task, f"s{seed}"),
                                    "algorithm": name, "variant": vname, "task": task, "seed": seed,
                                    "budget": budget, "kind": "learned", "sb3_algo": algo, "base_config": cfg,
                                    "overrides": overrides})
@@ -275,8 +282,7 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
         policy, algo = f"sb3:{best}", trial["sb3_algo"].upper()
     records = protocol.evaluate_task(task, policy, split, algo=algo, policy_name=trial["trial"],
                                      env_kwargs=eval_env_kwargs)
-    ref_means = {(None if k == "null" else float(k)): v for k, v in reference.items()}
-    sc = protocol.task_score(records, ref_means)
+    sc = protocol.task_score(records, cell_means_of(reference))
     return {"trial": trial["trial"], "algorithm": trial["algorithm"], "variant": trial["variant"], "task": task,
             "env_id": env_id, "seed": trial["seed"], "budget": trial["budget"], "split": split,
             "config": trial.get("overrides") or {}, "eval_env_kwargs": dict(eval_env_kwargs),
@@ -317,13 +323,16 @@ def reference_cells(task: str, split: str, eval_env_kwargs: Mapping[str, Any]) -
     return {("null" if k is None else str(k)): v for k, v in protocol.cell_means(recs).items()}
 
 
+def cell_means_of(stored: Mapping[str, Any]) -> dict[Any, Any]:
+    """:func:`reference_cells`' keys back to :func:`train.protocol.cell_means`' (seat mass or None)."""
+    return {(None if k == "null" else float(k)): v for k, v in stored.items()}
+
+
 def _save_reference(out: Path, have: Mapping[str, dict]) -> None:
+    from .atomic import atomic_write_text
     from .evaluate import to_jsonable
 
-    path = out / "reference.json"
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(to_jsonable(dict(have))), encoding="utf-8")
-    tmp.replace(path)
+    atomic_write_text(out / "reference.json", json.dumps(to_jsonable(dict(have))))
 
 
 def _reference_means(spec: Mapping[str, Any], out: Path) -> tuple[dict[str, dict], dict[str, Any]]:
