@@ -6,15 +6,16 @@ import logging
 import types
 
 from numba import njit
+from numba.core.registry import CPUDispatcher  # the dispatcher class ``njit`` builds
 
-__all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_VECTOR_TRUCK", "serial_and_parallel", "rebound_copies", "is_cold",
-           "announce_compile"]
+__all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_VECTOR_TRUCK", "kernel", "serial_and_parallel",
+           "rebound_copies", "is_cold", "announce_compile"]
 
 logger = logging.getLogger("seat_env")
 
 #: Seconds the first compile of one task's fused step and reset takes (cold ``make`` + ``reset`` +
 #: first ``step`` of a single env, benchmarks/bench_startup.py, on the 2-core VM when idle:
-#: TruckSeat 15.4 s, PaperSeat 14.2 s on its AMD EPYC host of 2026-12-19; less on a faster machine).
+#: TruckSeat 12-15 s, PaperSeat 10 s on its AMD EPYC host of 2026-12-20; less on a faster machine).
 COMPILE_SECONDS = 15
 #: The same for a truck vector env of 8 or more envs, whose vectorised physics kernel is inlined at
 #: numba's IR level (docs/model.md, "Integrator": 86 s measured on the development machine).
@@ -25,6 +26,41 @@ _announced = False
 #: Batches of at least this many envs run the threaded variant of a kernel (below it, the
 #: cost of waking the threads is not repaid).
 PARALLEL_MIN_N = 256
+
+
+class CompiledOnlyDispatcher(CPUDispatcher):
+    """A numba dispatcher compiled without its CPython entry (``no_cpython_wrapper``): compiled
+    callers link it as usual, and a call from Python raises instead of jumping into the missing
+    entry (which crashes the interpreter)."""
+
+    def __call__(self, *args, **kwargs):
+        raise TypeError(f"{self.py_func.__module__}.{self.py_func.__qualname__} is compiled for calls from "
+                        "other compiled code only (seat_env._jit.kernel without python=True)")
+
+
+def kernel(*, python: bool = False, **flags):
+    """The decorator of this package's compiled functions: ``numba.njit(cache=True, **flags)``
+    without the wrappers that only Python or C callers use.
+
+    numba builds two entry wrappers for every function it compiles, whoever calls it: a CPython
+    one (unboxing each argument from a Python object, boxing the result) and a C-callback one.
+    Each is generated, optimised by LLVM and cached per function, and the kernels' helpers take
+    up to 33 arrays and scalars: leaving out the wrappers nobody calls cut a task's first-use
+    compile by about a fifth (docs/integrations.md, "First use"). No function here is used as a C callback, so none gets
+    that wrapper; the CPython one is kept only with ``python=True``, for what Python calls (the
+    step and reset kernels, public helpers, what tests call). Calling a function built without
+    it from Python raises ``TypeError`` naming it.
+    """
+    if python:
+        return njit(cache=True, no_cfunc_wrapper=True, **flags)
+
+    def decorate(fn):
+        dispatcher = CompiledOnlyDispatcher(py_func=fn, locals={}, targetoptions=dict(
+            nopython=True, no_cpython_wrapper=True, no_cfunc_wrapper=True, **flags))
+        dispatcher.enable_caching()
+        return dispatcher
+
+    return decorate
 
 
 def serial_and_parallel(fn, **flags):
@@ -43,16 +79,17 @@ def serial_and_parallel(fn, **flags):
         clone.__qualname__ = clone.__name__
         clone.__doc__ = fn.__doc__
         clone.__module__ = fn.__module__
-        out.append(njit(cache=True, parallel=parallel, error_model="numpy", **flags)(clone))
+        out.append(kernel(python=True, parallel=parallel, error_model="numpy", **flags)(clone))
     return tuple(out)
 
 
 def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, inline: tuple = (),
-                   **flags) -> dict:
+                   python: tuple = (), **flags) -> dict:
     """Compiled copies ``<name><suffix>`` of ``functions`` (``{global name: plain or jitted function}``,
     all of one module), without numba-IR inlining, that call each other's copies — and the
     ``overrides`` (``{global name: object}``) — instead of the originals.
 
+    Only the copies named in ``python`` can be called from Python (:func:`kernel`'s ``python``).
     The copies named in ``inline`` are IR-inlined into their callers instead (``inline="always"``):
     for small helpers and wrappers called once, whose own compile (a numba pipeline, and LLVM
     optimising and emitting again every callee linked into each level) costs more than typing
@@ -64,9 +101,10 @@ def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, 
     functions, with the same arithmetic, that compile in a fraction of the time. The copies carry
     their own names, so numba's on-disk cache keeps them apart from the originals.
     """
-    unknown = set(inline) - set(functions)
-    if unknown:
-        raise ValueError(f"inline: names not among the functions copied: {sorted(unknown)}")
+    for what, names in (("inline", inline), ("python", python)):
+        unknown = set(names) - set(functions)
+        if unknown:
+            raise ValueError(f"{what}: names not among the functions copied: {sorted(unknown)}")
     py = {name: getattr(fn, "py_func", fn) for name, fn in functions.items()}
     scope = dict(next(iter(py.values())).__globals__)
     out = {}
@@ -75,8 +113,8 @@ def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, 
         clone.__qualname__ = clone.__name__
         clone.__doc__ = fn.__doc__
         clone.__module__ = fn.__module__
-        out[name] = njit(cache=True, error_model="numpy", inline="always" if name in inline else "never",
-                         **flags)(clone)
+        out[name] = kernel(python=name in python, error_model="numpy",
+                           inline="always" if name in inline else "never", **flags)(clone)
     scope.update(out)
     scope.update(overrides or {})
     return out

@@ -9,8 +9,9 @@ from __future__ import annotations
 import math
 
 from llvmlite import ir
-from numba import njit, types
+from numba import types
 from numba.extending import intrinsic
+from ._jit import kernel
 
 __all__ = ["fma", "sincos"]
 
@@ -45,7 +46,7 @@ _C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015
 _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(python=True, inline="always", error_model="numpy")
 def sincos(x):
     """``(sin x, cos x)`` without a branch or a libm call.
 

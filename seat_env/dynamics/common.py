@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from .._jit import kernel
 from .._numerics import fma
 
 __all__ = ["nonlinear_force", "hermite_weights", "stage_hermite_table", "literal_sweep_args"]
@@ -14,7 +14,7 @@ __all__ = ["nonlinear_force", "hermite_weights", "stage_hermite_table", "literal
 _NO_TIMES = np.zeros(0)
 
 
-@njit(cache=True)
+@kernel()
 def nonlinear_force(k1: float, k2: float, c1: float, c2: float, d: float, d_dot: float) -> float:
     """The chapter's spring–damper law (section 4.1, "Nonlinear force equations").
 

@@ -17,9 +17,9 @@ State rows of the ``(2, N)`` array: ``x_h`` (m), ``ẋ_h`` (m/s), about static e
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
-from .._jit import PARALLEL_MIN_N, rebound_copies, serial_and_parallel
+from .._jit import PARALLEL_MIN_N, kernel, rebound_copies, serial_and_parallel
 from ..params import SEAT_ONLY_PARAM_NAMES
 from ..road.sweep import literal_branch, literal_road
 from .common import literal_sweep_args, nonlinear_force, stage_hermite_table
@@ -32,7 +32,7 @@ N_SEAT_OUT = 1  # seat acceleration at the end of the step
 _P_MASS, _P_K1, _P_K2, _P_C1, _P_C2 = (SEAT_ONLY_PARAM_NAMES.index(k) for k in ("mass", "k1", "k2", "c1", "c2"))
 
 
-@njit(cache=True)
+@kernel()
 def _accel(p, i, x, v, xs, vs, force, nonlinear):
     d = x - xs
     if nonlinear:
@@ -42,7 +42,7 @@ def _accel(p, i, x, v, xs, vs, force, nonlinear):
     return (force - fh) / p[_P_MASS, i]
 
 
-@njit(cache=True)
+@kernel(python=True)
 def seat_only_rhs(state, params, x_s, xdot_s, force, nonlinear):
     """Pure right-hand side over a batch: ``dstate/dt`` (2, N).
 
@@ -58,7 +58,7 @@ def seat_only_rhs(state, params, x_s, xdot_s, force, nonlinear):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _literal_floor(t, amp, branch):
     """The literal sweep ``x_s = A sin(ω(t)·t)`` and its exact rate at ``t`` (s): (m, m/s).
 
@@ -68,7 +68,7 @@ def _literal_floor(t, amp, branch):
     return r[0], r[2]
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _hermite_node(herm, sub, node, a0, a1, b0, b1):
     """Floor ``(x_s, ẋ_s)`` at RK4 node ``node`` of substep ``sub``: the cubic Hermite interpolant
     of the knots ``(x_s, ẋ_s)`` at the period's start ``(a0, a1)`` and end ``(b0, b1)``."""
@@ -79,7 +79,7 @@ def _hermite_node(herm, sub, node, a0, a1, b0, b1):
     return xs, vs
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _hermite_floor(herm, sub, knots0, knots1, i):
     """Floor ``(x_s, ẋ_s)`` of env ``i`` at RK4's nodes 0, 1/2 and 1 of substep ``sub``: one call
     for the three (the node a literal inside), so one compiled specialisation serves them."""
@@ -95,7 +95,7 @@ def _hermite_floor(herm, sub, knots0, knots1, i):
 _literal_path = True
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _seat_block(state, params, knots0, knots1, force, h, n_sub, herm, nonlinear, lo, hi, out,
                 literal_amp, t0):
     """Advance envs ``lo .. hi`` by ``n_sub`` RK4 substeps of ``h`` seconds (force held).
@@ -173,7 +173,7 @@ def seat_only_step(state, params, knots0, knots1, force, dt, n_sub, nonlinear=Fa
     herm = _HERM.get(key)
     if herm is None:
         herm = _HERM[key] = stage_hermite_table(n_sub, dt)
-    kernel = _seat_step_parallel if state.shape[1] >= PARALLEL_MIN_N else _seat_step_serial
+    compiled_step = _seat_step_parallel if state.shape[1] >= PARALLEL_MIN_N else _seat_step_serial
     amp, t0 = literal_sweep_args(literal_sweep, state.shape[1])
-    kernel(state, params, knots0, knots1, force, float(dt), int(n_sub), herm, bool(nonlinear), out, amp, t0)
+    compiled_step(state, params, knots0, knots1, force, float(dt), int(n_sub), herm, bool(nonlinear), out, amp, t0)
     return out

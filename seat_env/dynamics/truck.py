@@ -59,12 +59,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange, uint64
+from numba import prange, uint64
 
 from ..params import TRUCK_PARAM_NAMES
 from numba.core.registry import CPUDispatcher as Dispatcher
 
-from .._jit import PARALLEL_MIN_N, rebound_copies, serial_and_parallel
+from .._jit import PARALLEL_MIN_N, kernel, rebound_copies, serial_and_parallel
 from .._numerics import fma, sincos
 from ..road.sweep import literal_branch, literal_road
 from .common import literal_sweep_args, nonlinear_force, stage_hermite_table
@@ -114,7 +114,7 @@ TIRE_CONTACTS = ("bilateral", "unilateral")
 
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _eval(p, xu, thu, xs, ths, xh, vu, wu, vs, ws, vh, pl, xv, zl, zr, zld, zrd, u):
     """Derivatives of the 12 states and the outputs; ``p`` is one env's parameter tuple."""
     # relief valve and spool stops (projection kept consistent inside the stages)
@@ -184,7 +184,7 @@ def _eval(p, xu, thu, xs, ths, xh, vu, wu, vs, ws, vh, pl, xv, zl, zr, zld, zrd,
 
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _packed_of(params, i):
     """Env ``i``'s column of the packed parameters as a tuple (``TRUCK_PARAM_NAMES`` order).
 
@@ -198,7 +198,7 @@ def _packed_of(params, i):
             params[26, i], params[27, i], params[28, i])
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _static_tire_loads(params, i):
     """Static contact loads ``F0_i`` (N) of tires 1-4 of env ``i`` (docs/model.md, "Tire contact").
 
@@ -213,7 +213,7 @@ def _static_tire_loads(params, i):
     return quarter + per_m * TA, quarter + per_m * T, quarter - per_m * T, quarter - per_m * TA
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _derived(params, i, unilateral):
     """The ``N_DERIVED`` entries after the packed ones: reciprocals, static loads, pull caps.
 
@@ -228,13 +228,13 @@ def _derived(params, i, unilateral):
             f4 if unilateral else inf)
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _params_of(params, i, unilateral):
     """The parameter tuple ``_eval`` takes: :func:`_packed_of` then :func:`_derived`."""
     return _packed_of(params, i) + _derived(params, i, unilateral)
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _params_inv(params, i, inv, j):
     """:func:`_params_of` with the derived entries read from ``inv[:, j]`` (computed once per step)."""
     return _packed_of(params, i) + (inv[0, j], inv[1, j], inv[2, j], inv[3, j], inv[4, j], inv[5, j],
@@ -242,7 +242,7 @@ def _params_inv(params, i, inv, j):
                                     inv[12, j], inv[13, j])
 
 
-@njit(cache=True)
+@kernel(python=True)
 def _eval_rows(state, params, road_z, road_zdot, spool_cmd, first, count, unilateral):
     """Rows ``first .. first+count`` of :func:`_eval` (derivatives, then outputs) over a batch."""
     n = state.shape[1]
@@ -290,7 +290,7 @@ def static_tire_loads(params):
     return _static_loads_rows(params)
 
 
-@njit(cache=True)
+@kernel(python=True)
 def _static_loads_rows(params):
     out = np.empty((4, params.shape[1]))
     for i in range(params.shape[1]):
@@ -305,7 +305,7 @@ BLOCK = 64
 SMALL_BATCH = 8
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _herm_weights(herm, sub):
     """The 24 cubic Hermite weights of substep ``sub``: value and rate at RK4's nodes 0, 1/2, 1."""
     return (herm[sub, 0, 0, 0], herm[sub, 0, 0, 1], herm[sub, 0, 0, 2], herm[sub, 0, 0, 3],
@@ -316,7 +316,7 @@ def _herm_weights(herm, sub):
             herm[sub, 2, 1, 0], herm[sub, 2, 1, 1], herm[sub, 2, 1, 2], herm[sub, 2, 1, 3])
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _rk4_substep(pp, w, y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11,
                  a0, a1, a2, a3, b0, b1, b2, b3, u, h):
     """One RK4 substep of ``h`` seconds of one env: the 12 new states.
@@ -333,7 +333,7 @@ def _rk4_substep(pp, w, y0, y1, y2, y3, y4, y5, y6, y7, y8, y9, y10, y11,
                        _road_at(w[16:24], a0, a1, a2, a3, b0, b1, b2, b3), u, h)
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _rk4_literal_substep(pp, y, t0, sub, n_sub, dt, amp, off0, off1, u, h):
     """:func:`_rk4_substep` with the literal road sweep evaluated exactly at RK4's nodes.
 
@@ -348,7 +348,7 @@ def _rk4_literal_substep(pp, y, t0, sub, n_sub, dt, amp, off0, off1, u, h):
                        literal_road(t0 + ((sub + 1.0) / n_sub) * dt, amp, off0, off1, b), u, h)
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _rk4_stages(pp, y, r0, r1, r2, u, h):
     """RK4 over one substep with the road ``(z_L, z_R, ż_L, ż_R)`` at its nodes 0, 1/2, 1."""
     zl0, zr0, zld0, zrd0 = r0
@@ -371,14 +371,14 @@ def _rk4_stages(pp, y, r0, r1, r2, u, h):
             min(max(y[10], -prel), prel), min(max(y[11], -xvm), xvm))
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _eval_at(pp, y, zl, zr, zld, zrd, u):
     """The 12 derivatives of :func:`_eval` at the state tuple ``y``."""
     r = _eval(pp, y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], zl, zr, zld, zrd, u)
     return (r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10], r[11])
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _axpy(a, x, y):
     """``a·x + y`` over two 12-tuples, as fused multiply-adds."""
     return (fma(a, x[0], y[0]), fma(a, x[1], y[1]), fma(a, x[2], y[2]), fma(a, x[3], y[3]),
@@ -386,7 +386,7 @@ def _axpy(a, x, y):
             fma(a, x[8], y[8]), fma(a, x[9], y[9]), fma(a, x[10], y[10]), fma(a, x[11], y[11]))
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _road_at(w, a0, a1, a2, a3, b0, b1, b2, b3):
     """Road ``(z_L, z_R, ż_L, ż_R)`` at one RK4 node: the node's 8 Hermite weights ``w`` (4 for
     the value, 4 for the rate) on the knots."""
@@ -396,13 +396,13 @@ def _road_at(w, a0, a1, a2, a3, b0, b1, b2, b3):
             _dot4(w[4], w[5], w[6], w[7], a1, a3, b1, b3))
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _dot4(w0, w1, w2, w3, x0, x1, x2, x3):
     """``w0 x0 + w1 x1 + w2 x2 + w3 x3`` as fused multiply-adds (Hermite interpolation)."""
     return fma(w3, x3, fma(w2, x2, fma(w1, x1, w0 * x0)))
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
 def _store(y, j, yn):
     """``y[:, j] = yn`` for the 12-tuple ``yn`` (block-local array: no alias checks)."""
     y[0, j] = yn[0]; y[1, j] = yn[1]; y[2, j] = yn[2]; y[3, j] = yn[3]; y[4, j] = yn[4]
@@ -410,7 +410,7 @@ def _store(y, j, yn):
     y[10, j] = yn[10]; y[11, j] = yn[11]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _step_block(state, params, road0, road1, spool_cmd, herm, n_sub, h, lo, hi, out, unilateral,
                 literal_amp, off0, off1, t0):
     """Advance envs ``lo .. hi`` (at most ``BLOCK``) by ``n_sub`` RK4 substeps of ``h`` seconds.
@@ -572,6 +572,6 @@ def truck_step(state, params, road0, road1, spool_cmd, dt, n_sub, out=None, tire
     if out is None:
         out = np.empty((N_TRUCK_OUT, state.shape[1]))
     herm = hermite_table(n_sub, dt)
-    kernel = _truck_step_parallel if state.shape[1] >= PARALLEL_MIN_N else _truck_step_serial
-    kernel(state, params, road0, road1, spool_cmd, float(dt), int(n_sub), herm, out, unilateral, amp, 0.0, off1, t0)
+    compiled_step = _truck_step_parallel if state.shape[1] >= PARALLEL_MIN_N else _truck_step_serial
+    compiled_step(state, params, road0, road1, spool_cmd, float(dt), int(n_sub), herm, out, unilateral, amp, 0.0, off1, t0)
     return out

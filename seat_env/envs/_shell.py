@@ -31,9 +31,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange, uint64
+from numba import prange, uint64
 
-from .._jit import PARALLEL_MIN_N, rebound_copies, serial_and_parallel
+from .._jit import PARALLEL_MIN_N, kernel, rebound_copies, serial_and_parallel
 from .._numerics import fma, sincos
 from ..dynamics.seat_only import _accel, _seat_block, seat_block_interpolated
 from ..dynamics.truck import (BLOCK, N_TRUCK_OUT, N_TRUCK_STATE, SMALL_BATCH, TRUCK_OUTPUT_NAMES,
@@ -92,7 +92,7 @@ _O = index(TRUCK_OUTPUT_NAMES)
 EXC_EXTERNAL, EXC_SWEEP, EXC_SWEEP_LITERAL = 0, 1, 2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _observe(W, C, obs, info, noise, i):
     """Env ``i``'s observation: the gather over the declared entries (``schema.OBSERVATIONS``).
 
@@ -121,7 +121,7 @@ def _observe(W, C, obs, info, noise, i):
         W[W_NPOS, i] = p + 1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _measure(truck, i, state, out, knots, floor_acc, force):
     """Env ``i``'s measured signals at its state and outputs, for steps and resets alike.
 
@@ -137,7 +137,7 @@ def _measure(truck, i, state, out, knots, floor_acc, force):
             0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _write_measurements(info, i, m):
     """The info rows of :func:`_measure`'s signals ``m`` (and stroke, tracking error from ``x_hd``)."""
     x_h, xdot_h, seat_acc, floor_pos, floor_vel, floor_acc, force, load_flow, p_l, x_v, lift, tire_ratio = m
@@ -165,7 +165,7 @@ _EXP_NEG_HALF = np.exp(-0.5 * np.arange(2 * MAX_COST + 1))
 _INV_FACT = tuple(1.0 / math.factorial(j) for j in range(16))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _exp_neg(c):
     """``exp(-c)`` for ``0 ≤ c ≤ MAX_COST`` without a libm call, so the reward loop vectorises.
 
@@ -181,7 +181,7 @@ def _exp_neg(c):
     return _EXP_NEG_HALF[int(n)] * p
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _finish_env(truck, i, W, C, state, out, knots0, knots1, cmd, action, info, a_wk, dt):
     """Reward, termination and the info rows of env ``i`` after its physics step (branch-free)."""
     W[W_STEPS, i] += 1.0
@@ -250,7 +250,7 @@ def _finish_env(truck, i, W, C, state, out, knots0, knots1, cmd, action, info, a
     info[R_CE, i] = ce
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _model_rows(W, C, truck):
     """The model-sized blocks of ``W``: ``(state, knots0, knots1, out)``."""
     n_state = N_TRUCK_STATE if truck else 2
@@ -263,7 +263,21 @@ def _model_rows(W, C, truck):
     return W[r_x:r_x + n_state], W[r_k0:r_k0 + n_knots], W[r_k1:r_k1 + n_knots], W[r_out:r_out + n_out]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(inline="always", error_model="numpy")
+def _track_offset(C, k):
+    """The sweep's phase offset (rad) of wheel track ``k`` (0 left, 1 right)."""
+    return C[C_EXC_OFF0] if k == 0 else C[C_EXC_OFF1]
+
+
+@kernel(inline="always", error_model="numpy")
+def _sweep_knot(amp, phase, rate, offset):
+    """A sweep track's road knot ``(z, ż)`` = ``(A sin(φ - offset), A cos(φ - offset) φ̇)`` (m, m/s)
+    at phase ``φ`` (rad) and phase rate ``φ̇`` (rad/s): the step's and the reset's one formula."""
+    sp, cp = sincos(phase - offset)
+    return amp * sp, amp * cp * rate
+
+
+@kernel(error_model="numpy")
 def _begin_block(W, C, action, info, knots1, lo, hi):
     """The period's inputs for envs ``lo .. hi``: the action delay line, the command, the time at
     the end of the period and the sweep knots there. Returns the RK4 stages' Hermite table, the
@@ -307,18 +321,16 @@ def _begin_block(W, C, action, info, knots1, lo, hi):
             i = base + uint64(j)
             phase[i], rate[i] = sweep_phase_rate(t1[i], literal)
         for k in range(tracks):
-            off = C[C_EXC_OFF0] if k == 0 else C[C_EXC_OFF1]
+            off = _track_offset(C, k)
             z = knots1[k]
             z_dot = knots1[tracks + k]
             for j in range(m):
                 i = base + uint64(j)
-                sp, cp = sincos(phase[i] - off)
-                z[i] = amp * sp
-                z_dot[i] = amp * cp * rate[i]
+                z[i], z_dot[i] = _sweep_knot(amp, phase[i], rate[i], off)
     return herm, n_sub, amp if literal else 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _end_block(truck, W, C, action, obs, info, noise, E, Z, lo, hi, state, knots0, knots1, out):
     """After the physics kernel, for envs ``lo .. hi``: the reward's comfort filter, the
     reference, reward / termination / info, the metrics, the period's end and the observation."""
@@ -405,7 +417,7 @@ def _end_block(truck, W, C, action, obs, info, noise, E, Z, lo, hi, state, knots
         _observe(W, C, obs, info, noise, i)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _truck_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
     """One control step of truck envs ``lo .. hi`` (at most ``BLOCK``); see the module docstring."""
     state, knots0, knots1, out = _model_rows(W, C, True)
@@ -416,7 +428,7 @@ def _truck_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
     _end_block(True, W, C, action, obs, info, noise, E, Z, lo, hi, state, knots0, knots1, out)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def _seat_only_block(W, P, C, action, obs, info, noise, E, Z, lo, hi):
     """One control step of seat-only envs ``lo .. hi`` (at most ``BLOCK``)."""
     state, knots0, knots1, out = _model_rows(W, C, False)
@@ -454,8 +466,9 @@ STEP_KERNELS = {"truck": serial_and_parallel(_env_step_truck),
 #: is another (``truck.step_block_one_interpolated``: less to compile, the same arithmetic).
 SMALL_TRUCK_STEPS = {
     literal: rebound_copies({"_truck_block": _truck_block, "_env_step_truck": _env_step_truck}, suffix,
-                            overrides={"_step_block": kernel}, inline=("_truck_block",))["_env_step_truck"]
-    for literal, suffix, kernel in ((True, "_small", step_block_one),
+                            overrides={"_step_block": physics}, inline=("_truck_block",),
+                            python=("_env_step_truck",))["_env_step_truck"]
+    for literal, suffix, physics in ((True, "_small", step_block_one),
                                     (False, "_small_interpolated", step_block_one_interpolated))}
 
 
@@ -463,7 +476,8 @@ SMALL_TRUCK_STEPS = {
 #: literal sweep: the same code over ``seat_only.seat_block_interpolated``, without that path.
 SEAT_ONLY_STEP_INTERPOLATED = rebound_copies(
     {"_seat_only_block": _seat_only_block, "_env_step_seat_only": _env_step_seat_only}, "_interpolated",
-    overrides={"_seat_block": seat_block_interpolated}, inline=("_seat_only_block",))["_env_step_seat_only"]
+    overrides={"_seat_block": seat_block_interpolated}, inline=("_seat_only_block",),
+    python=("_env_step_seat_only",))["_env_step_seat_only"]
 
 
 def is_literal_sweep(C) -> bool:
@@ -488,7 +502,7 @@ def env_step(W, P, C, action, obs, info, noise, E, Z):
         W, P, C, action, obs, info, noise, E, Z)
 
 
-@njit(inline="always", cache=True, error_model="numpy")  # called once in each reset kernel
+@kernel(inline="always", error_model="numpy")  # called once in each reset kernel
 def _reset_env(truck, W, C, obs, info, noise, i, state, knots0, out):
     """Env ``i``'s first info rows and observation once its outputs at rest are in ``out``."""
     W[W_FACC, i] = out[O_FLOOR_ACC, i] if truck else 0.0
@@ -504,23 +518,21 @@ def _reset_env(truck, W, C, obs, info, noise, i, state, knots0, out):
     _observe(W, C, obs, info, noise, i)
 
 
-@njit(inline="always", cache=True, error_model="numpy")  # called once in each reset kernel
+@kernel(inline="always", error_model="numpy")  # called once in each reset kernel
 def _start_knots(C, knots0, i, t):
-    """Env ``i``'s sweep knots ``(z, ż)`` at its start time ``t`` (s) into ``knots0``: the formulas
-    of :func:`_begin_block` (and bit for bit those of ``road.sweep``'s ``sample``), so a reset does
-    not compile the Python-side sampler. Other excitations' knots are sampled by the shell."""
+    """Env ``i``'s sweep knots ``(z, ż)`` at its start time ``t`` (s) into ``knots0``, by
+    :func:`_begin_block`'s :func:`_sweep_knot` (bit for bit ``road.sweep``'s ``sample``), so a reset
+    does not compile the Python-side sampler. Other excitations' knots are sampled by the shell."""
     exc_kind = int(C[C_EXC_KIND])
     if exc_kind != EXC_EXTERNAL:
         tracks = int(C[C_EXC_TRACKS])
         amp = C[C_EXC_AMP]
         phase, rate = sweep_phase_rate(t, exc_kind == EXC_SWEEP_LITERAL)
         for k in range(tracks):
-            sp, cp = sincos(phase - (C[C_EXC_OFF0] if k == 0 else C[C_EXC_OFF1]))
-            knots0[k, i] = amp * sp
-            knots0[tracks + k, i] = amp * cp * rate
+            knots0[k, i], knots0[tracks + k, i] = _sweep_knot(amp, phase, rate, _track_offset(C, k))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(python=True, error_model="numpy")
 def _env_reset_truck(W, P, C, obs, info, noise, index):
     state, knots0, _, out = _model_rows(W, C, True)
     unilateral = C[C_TIRE_CONTACT] != 0.0
@@ -536,7 +548,7 @@ def _env_reset_truck(W, P, C, obs, info, noise, index):
         _reset_env(True, W, C, obs, info, noise, i, state, knots0, out)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(python=True, error_model="numpy")
 def _env_reset_seat_only(W, P, C, obs, info, noise, index):
     state, knots0, _, out = _model_rows(W, C, False)
     nonlinear = C[C_NONLINEAR] != 0.0

@@ -22,7 +22,7 @@ import numpy as np
 
 from numba import uint64
 
-from .._jit import PARALLEL_MIN_N, serial_and_parallel
+from .._jit import PARALLEL_MIN_N, kernel, serial_and_parallel
 
 __all__ = ["QUANTITIES", "sos_step", "sos_filter_into", "sos_filter_range", "accumulate", "accumulate_range",
            "as_kernel_vec"]
@@ -51,7 +51,7 @@ QUANTITIES = (
  Q_N_LIFT, Q_TRATIO_PK) = range(len(QUANTITIES))
 
 
-@numba.njit(cache=True)
+@kernel()
 def _npmax(m, a):
     """``np.maximum(m, a)`` for floats (NaN in either argument propagates)."""
     if a > m or a != a:
@@ -59,7 +59,7 @@ def _npmax(m, a):
     return m
 
 
-@numba.njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def sos_filter_range(sos, zf, n, x, y, lo, hi):
     """One DF-II-transposed step of envs ``lo .. hi`` through all sections into ``y``.
 
@@ -93,7 +93,7 @@ def sos_filter_range(sos, zf, n, x, y, lo, hi):
             y[j] = v
 
 
-@numba.njit(cache=True)
+@kernel()
 def sos_filter_into(sos, zi, x, y):
     """One DF-II-transposed step of every env (``zi``: C-contiguous (n_sections, 2, n_envs)).
 
@@ -103,7 +103,7 @@ def sos_filter_into(sos, zi, x, y):
     sos_filter_range(sos, zi.reshape(-1), n, x, y, 0, n)
 
 
-@numba.njit(cache=True)
+@kernel(python=True)
 def sos_step(sos, zi, x):
     """:func:`sos_filter_into` into a new array (returned)."""
     y = np.empty(x.shape[0])
@@ -111,7 +111,7 @@ def sos_step(sos, zi, x):
     return y
 
 
-@numba.njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def accumulate_range(E, sos_w, zf_seat, zf_floor, sos_hp, zf_hp, buf,
                      t, x_h, x_hd, seat_accel, floor_accel, F, stroke, load_pressure, load_flow,
                      tire_lift, tire_ratio,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from .._jit import kernel
 from ._base import Excitation, as_time, check_finite, check_nonnegative, check_positive
 
 __all__ = ["Bump"]
@@ -14,7 +14,7 @@ __all__ = ["Bump"]
 _TRACKS = ("both", "left", "right")
 
 
-@njit(cache=True)
+@kernel(python=True)
 def _bump_knots(t, height, length, speed, t_start, mask_left, mask_right, out):
     """Rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` at times ``t`` (N,) (see :class:`Bump`)."""
     k = 2.0 * np.pi / length

@@ -42,10 +42,10 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
 from scipy import fft as sp_fft
 from scipy import special
 
+from .._jit import kernel
 from .._views import ViewOwner
 from ._base import Excitation, as_time, check_finite, check_nonnegative, check_positive
 
@@ -89,7 +89,7 @@ def isotropic_coherence(n: np.ndarray, track_width: float, waviness: float = 2.0
     return np.where(a > 0, np.nan_to_num(g, nan=0.0), 1.0)
 
 
-@njit(cache=True)
+@kernel(python=True)
 def _catmull_rom(flat, offsets, x, dx, n_cells):
     """Catmull-Rom value and slope ``(z, dz/dx)`` at distances ``x`` (M,) [m], each (tracks, M).
 
@@ -126,7 +126,7 @@ def _catmull_rom(flat, offsets, x, dx, n_cells):
     return z, dz
 
 
-@njit(cache=True)
+@kernel(python=True)
 def _road_knots(flat, offsets, t, speed, dx, n_cells, t_max, out):
     """Rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` at times ``t`` (N,): the profile at ``x = speed·t``.
 

@@ -3,20 +3,20 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import kernel
 from .._numerics import sincos
 from ._base import Reference, as_time, check_finite
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def sine_reference(ti, b, w):
     """``(x_hd, ẋ_hd, ẍ_hd)`` of ``b sin(w t)`` at ``ti`` (compiled, scalar; shared with the envs)."""
     s, c = sincos(w * ti)
     return b * s, b * w * c, -b * w * w * s
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(python=True, error_model="numpy")
 def _sine_reference_batch(t, b, w):
     n = t.shape[0]
     x = np.empty(n)

@@ -15,8 +15,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from .._jit import kernel
 from .._numerics import sincos
 from ._base import Excitation, as_time, check_finite
 
@@ -88,7 +88,7 @@ def sweep_phase(t: np.ndarray) -> np.ndarray:
     return _TWO_PI * (_F0_HZ * t + _F1_HZ * _int_abs_sin(t))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def sweep_phase_rate(ti, literal):
     """Phase [rad] and its rate [rad/s] of the sweep at time ``ti`` [s] (compiled, scalar).
 
@@ -112,13 +112,13 @@ def sweep_phase_rate(ti, literal):
     return _TWO_PI * (_F0_HZ * ti + _F1_HZ * integral), omega
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def literal_branch(ti):
     """``sgn(sin 2πt)`` at ``ti`` (s) as ±1: which smooth piece of ``|sin 2πt|`` holds there."""
     return 1.0 if sincos(_TWO_PI * ti)[0] >= 0.0 else -1.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def literal_road(ti, amp, off0, off1, branch):
     """The literal sweep on two tracks at ``ti`` (s): ``(z_0, z_1, ż_0, ż_1)`` (m, m/s).
 
@@ -139,13 +139,13 @@ def literal_road(ti, amp, off0, off1, branch):
     return amp * s0, amp * s1, amp * c0 * rate, amp * c1 * rate
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(error_model="numpy")
 def sweep_frequency_scalar(ti):
     """Sweep frequency ``0.1 + 9.9|sin 2πt|`` [Hz] at ``ti`` [s] (compiled, scalar)."""
     return _F0_HZ + _F1_HZ * abs(sincos(_TWO_PI * ti)[0])
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(python=True, error_model="numpy")
 def _sweep_tracks(t, amplitude, offsets, literal):
     """Compiled ``(z, ż)`` of shape (len(offsets), N): ``A sin(phase − offset)`` per track."""
     n = t.shape[0]
@@ -165,7 +165,7 @@ def _sweep_tracks(t, amplitude, offsets, literal):
     return z, zd
 
 
-@njit(cache=True, error_model="numpy")
+@kernel(python=True, error_model="numpy")
 def _sweep_frequency_hz(t):
     """Compiled :func:`sweep_frequency_hz` for the environments' (N,) time arrays."""
     f = np.empty(t.shape[0])

@@ -1,0 +1,98 @@
+"""The compiled functions' entry wrappers (``seat_env._jit.kernel``): helpers called only from
+compiled code are built without numba's CPython and C-callback wrappers (a large share of the
+first-use compile), refuse a call from Python with an error naming them instead of crashing,
+and still link into their compiled callers from numba's on-disk cache."""
+
+from __future__ import annotations
+
+import importlib
+import os
+import pkgutil
+import subprocess
+import sys
+import textwrap
+
+import pytest
+from numba.core.registry import CPUDispatcher
+
+import seat_env
+from seat_env import _jit
+from seat_env.envs import _shell
+
+
+def _package_dispatchers():
+    """``{qualified name: dispatcher}`` of every numba function in seat_env's modules (module
+    globals and the dicts/tuples of kernels they hold)."""
+    found = {}
+    for info in pkgutil.walk_packages(seat_env.__path__, "seat_env."):
+        module = importlib.import_module(info.name)
+        for name, obj in vars(module).items():
+            items = obj.values() if isinstance(obj, dict) else obj if isinstance(obj, tuple) else (obj,)
+            for item in items:
+                if isinstance(item, CPUDispatcher) and item.py_func.__module__.startswith("seat_env."):
+                    found[f"{item.py_func.__module__}.{item.py_func.__qualname__}"] = item
+    return found
+
+
+def test_a_compiled_only_helper_refuses_a_python_call_by_name():
+    assert isinstance(_shell._observe, _jit.CompiledOnlyDispatcher)
+    with pytest.raises(TypeError, match=r"seat_env\.envs\._shell\._observe is compiled for calls from other compiled"):
+        _shell._observe(None, None, None, None, None, 0)
+
+
+def test_every_kernel_builds_only_the_wrappers_its_callers_use():
+    dispatchers = _package_dispatchers()
+    assert len(dispatchers) > 50  # the walk found the kernels (56 decorated, plus their copies)
+    compiled_only = {n for n, d in dispatchers.items() if isinstance(d, _jit.CompiledOnlyDispatcher)}
+    assert len(compiled_only) > 30
+    for name, d in dispatchers.items():
+        assert d.targetoptions.get("no_cfunc_wrapper"), name
+        assert bool(d.targetoptions.get("no_cpython_wrapper")) == (name in compiled_only), name
+    # what Python calls keeps its entry: every step and reset kernel the shell can pick
+    for model in ("truck", "seat_only"):
+        assert not isinstance(_shell.RESET_KERNELS[model], _jit.CompiledOnlyDispatcher)
+        for n_envs in (1, 8, 4096):
+            for literal in (False, True):
+                assert not isinstance(_shell.step_kernel(model, n_envs, literal), _jit.CompiledOnlyDispatcher)
+
+
+def test_rebound_copies_refuses_unknown_python_names():
+    with pytest.raises(ValueError, match="python: names not among the functions copied: .*'nope'"):
+        _jit.rebound_copies({"_observe": _shell._observe}, "_x", python=("nope",))
+
+
+MODULE = textwrap.dedent("""
+    from seat_env._jit import kernel
+
+    @kernel(error_model="numpy")
+    def callee(x, k):
+        return x * k + 1.0
+
+    @kernel(python=True)
+    def caller(x):
+        s = 0.0
+        for k in range(4):
+            s += callee(x, k)
+        return s
+""")
+
+RUN = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, sys.argv[1])
+    import jit_wrapper_probe as m
+    print(m.caller(2.0), sum(m.caller.stats.cache_hits.values()), sum(m.caller.stats.cache_misses.values()))
+""")
+
+
+def test_a_caller_of_compiled_only_helpers_is_cached_and_reloaded(tmp_path):
+    (tmp_path / "jit_wrapper_probe.py").write_text(MODULE)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", RUN, str(tmp_path)], env=env, capture_output=True, text=True,
+                             check=True).stdout.split()
+        return float(out[0]), int(out[1]), int(out[2])
+
+    expected = sum(2.0 * k + 1.0 for k in range(4))
+    assert run() == (expected, 0, 1)  # compiled, and saved to the cache
+    assert run() == (expected, 1, 0)  # a fresh process loads it
