@@ -196,3 +196,21 @@ def test_address_runs_the_sweep_on_an_existing_cluster(tmp_path):
         except subprocess.TimeoutExpired:
             os.killpg(head.pid, signal.SIGKILL)
         shutil.rmtree(temp_dir, ignore_errors=True)
+
+
+def test_eta_comes_from_each_methods_own_wall_times():
+    """A sweep's reference trials take seconds and its learners minutes: the ETA prices each
+    remaining trial by the finished ones of its method and budget, and says what it cannot price."""
+    def trial(algo, seed, budget, variant="default", wall=None):
+        t = {"trial": f"{algo}/T/s{seed}", "algorithm": algo, "variant": variant, "budget": budget}
+        return t if wall is None else {**t, "status": "ok", "wall_time_s": wall}
+
+    timed = [trial("smc_qft", None, 0, None, 30.0), trial("ppo", 0, 300_000, wall=300.0),
+             trial("ppo", 1, 300_000, wall=500.0), trial("ppo", 2, 50_000, wall=60.0),
+             trial("ppo", 3, 300_000, "conservative", 100.0)]
+    remaining = [trial("ppo", s, 300_000) for s in (4, 5, 6)] + [trial("sac", 0, 300_000), trial("smc_qft", None, 0, None)]
+    seconds, untimed = sweep.remaining_seconds(timed, remaining, workers=2)
+    assert seconds == pytest.approx((3 * 400.0 + 30.0) / 2)  # the 50k and the variant's runs price nothing here
+    assert untimed == 1
+    assert sweep._fmt_remaining(seconds, untimed) == "ETA > 10m15s (+ 1 run whose method has no finished run yet)"
+    assert sweep._fmt_remaining(*sweep.remaining_seconds(timed, remaining[:3], workers=1)) == "ETA 20m00s"

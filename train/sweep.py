@@ -420,6 +420,34 @@ def _fmt_eta(s: float) -> str:
     return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
 
 
+def remaining_seconds(timed: Sequence[Mapping[str, Any]], remaining: Sequence[Mapping[str, Any]],
+                      workers: int) -> tuple[float, int]:
+    """``(seconds, untimed)``: the wall time the ``remaining`` trials should take on ``workers``
+    workers, each estimated by the mean ``wall_time_s`` of the ``timed`` results of its algorithm
+    (label and variant) and budget, and how many remaining trials have no such result yet and are
+    left out of the estimate. A sweep's trials differ in cost by 100× (a reference policy against
+    SAC at the standard tier), so an average over all trials would say little."""
+    walls: dict[tuple[str, Any], list[float]] = {}
+    for rec in timed:
+        if rec.get("wall_time_s") is not None:
+            walls.setdefault((algorithm_label(rec), rec.get("budget")), []).append(float(rec["wall_time_s"]))
+    seconds, untimed = 0.0, 0
+    for t in remaining:
+        w = walls.get((algorithm_label(t), t.get("budget")))
+        if w:
+            seconds += sum(w) / len(w)
+        else:
+            untimed += 1
+    return seconds / max(1, workers), untimed
+
+
+def _fmt_remaining(seconds: float, untimed: int) -> str:
+    if not untimed:
+        return f"ETA {_fmt_eta(seconds)}"
+    runs = "1 run" if untimed == 1 else f"{untimed} runs"
+    return f"ETA > {_fmt_eta(seconds)} (+ {runs} whose method has no finished run yet)"
+
+
 def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: str | None = None,
               overwrite: bool = False, num_cpus: int | None = None, stop_after: int | None = None,
               progress: bool = True, shutdown: bool = True,
@@ -457,7 +485,8 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
     started = _connect(address, num_cpus)
     try:
         _prepare_out(spec_path, out, wipe)
-        finished = {r["trial"] for r in read_results(out) if r.get("status") == "ok"}
+        earlier = [r for r in read_results(out) if r.get("status") == "ok"]
+        finished = {r["trial"] for r in earlier}
         todo = run_order([t for t in trials if t["trial"] not in finished])
         reference, pending = _reference_means(spec, out)
 
@@ -478,7 +507,8 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
             collect(block=True)
             return {**counts, "results": str(results_path)}
         by_key = {t["trial"]: t for t in todo}
-        t_start = time.perf_counter()
+        ended: set[str] = set()
+        timed = list(earlier)  # this run's ok results join them: the ETA's per-method wall times
 
         def write(rec: dict) -> None:
             from .evaluate import to_jsonable
@@ -513,13 +543,15 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
                 rec = json.loads(result["line"])
                 write(rec)
                 counts["done" if rec["status"] == "ok" else "failed"] += 1
+                ended.add(rec["trial"])
+                if rec["status"] == "ok":
+                    timed.append(rec)
                 n_end = counts["done"] + counts["failed"]
                 running = sum(1 for x in trials if x.status == "RUNNING") - 1
-                el = time.perf_counter() - t_start
-                eta = el / n_end * (len(todo) - n_end) if n_end else math.inf
+                eta = remaining_seconds(timed, [t for t in todo if t["trial"] not in ended], concurrency)
                 if progress:
                     print(f"[sweep] {n_end}/{len(todo)} ended ({counts['done']} ok, {counts['failed']} failed), "
-                          f"{max(running, 0)} running, ETA {_fmt_eta(eta)}"
+                          f"{max(running, 0)} running, {_fmt_remaining(*eta)}"
                           + (f"  {rec['trial']}: score {rec['score']:.3g}" if rec["status"] == "ok" else
                              f"  {rec['trial']}: {rec['error']}"), file=sys.stderr, flush=True)
 
