@@ -1,6 +1,8 @@
 """seat-env report on a fabricated results.jsonl: the tables say what the lines say."""
 
 import json
+import shutil
+from pathlib import Path
 
 import pytest
 
@@ -37,3 +39,21 @@ def test_report_tables(tmp_path):
     agg = next(x for x in md.splitlines() if x.startswith("| ppo_residual | 6 |"))
     # IQM over the 6 runs (scipy's trim_mean(0.25) cuts one from each end): mean(0.9, 1.1, 1.1, 1.2)
     assert float(agg.split("|")[3].split("[")[0]) == pytest.approx(1.075, abs=0.005)
+
+
+SHIPPED = sorted(p.parent for p in (Path(__file__).parents[1] / "docs" / "results").glob("*/results.jsonl"))
+
+
+@pytest.mark.parametrize("folder", SHIPPED, ids=[p.name for p in SHIPPED])
+def test_shipped_report_is_what_its_results_file_gives(folder, tmp_path):
+    """docs/results.md quotes the shipped reports: each must be what ``seat-env report`` builds from
+    the results file shipped beside it (not a report of an earlier state of the sweep)."""
+    shutil.copy(folder / "results.jsonl", tmp_path / "results.jsonl")
+    built = report.build_report(tmp_path, plots=False)["markdown"].splitlines()
+    shipped = (folder / "report" / "report.md").read_text(encoding="utf-8").split("\n## Plots")[0].splitlines()
+    assert built[0] == f"# Benchmark results ({tmp_path})" and shipped[0] == f"# Benchmark results (docs/results/{folder.name})"
+    assert built[1:] == shipped[1:]
+
+
+def test_the_shipped_results_folders_are_found():
+    assert {p.name for p in SHIPPED} >= {"short", "residual_variants", "residual_standard"}
