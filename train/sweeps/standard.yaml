@@ -1,7 +1,8 @@
 # The standard sweep of the protocol (docs/protocol.md): every learning method from scratch and as a
 # residual on smc_qft, on every official task, 5 training seeds, the standard budget, plus the
-# reference policies. Its cost on 2 cores has not been measured yet (SAC/TD3 take one gradient step
-# per decision); size the tier before the published run.
+# reference policies. SAC and TD3 run their configs' replay ratio (a gradient step per 4 decisions),
+# which makes them most of its cost; on the 2-core VM it runs in parts across days (resumable), on a
+# Ray cluster with --address (docs/protocol.md, "Why the standard tier stays at 300 000 decisions").
 name: standard
 tier: standard
 split: test
