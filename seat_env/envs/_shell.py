@@ -34,14 +34,14 @@ import numpy as np
 from numba import prange, uint64
 
 from .._jit import PARALLEL_MIN_N, kernel, rebound_copies, serial_and_parallel
-from .._numerics import fma, sincos
+from .._numerics import fma
 from ..dynamics.seat_only import _accel, _seat_block, seat_block_interpolated
 from ..dynamics.truck import (BLOCK, N_TRUCK_OUT, N_TRUCK_STATE, SMALL_BATCH, TRUCK_OUTPUT_NAMES,
                               TRUCK_STATE_NAMES, _step_block, eval_one, params_of_one, step_block_one,
                               step_block_one_interpolated)
 from ..metrics._kernels import accumulate_range, sos_filter_range
 from ..road.reference import sine_reference
-from ..road.sweep import sweep_frequency_scalar, sweep_phase_rate
+from ..road.sweep import sweep_frequency_scalar, sweep_knot, sweep_phase_rate
 from .schema import CONSTS, INFO_ROWS, W_FIXED, index
 
 __all__ = ["INFO_ROWS", "W_FIXED", "CONSTS", "BLOCK", "MAX_COST", "STEP_KERNELS", "RESET_KERNELS", "step_kernel",
@@ -269,14 +269,6 @@ def _track_offset(C, k):
     return C[C_EXC_OFF0] if k == 0 else C[C_EXC_OFF1]
 
 
-@kernel(inline="always", error_model="numpy")
-def _sweep_knot(amp, phase, rate, offset):
-    """A sweep track's road knot ``(z, ż)`` = ``(A sin(φ - offset), A cos(φ - offset) φ̇)`` (m, m/s)
-    at phase ``φ`` (rad) and phase rate ``φ̇`` (rad/s): the step's and the reset's one formula."""
-    sp, cp = sincos(phase - offset)
-    return amp * sp, amp * cp * rate
-
-
 @kernel(error_model="numpy")
 def _begin_block(W, C, action, info, knots1, lo, hi):
     """The period's inputs for envs ``lo .. hi``: the action delay line, the command, the time at
@@ -326,7 +318,7 @@ def _begin_block(W, C, action, info, knots1, lo, hi):
             z_dot = knots1[tracks + k]
             for j in range(m):
                 i = base + uint64(j)
-                z[i], z_dot[i] = _sweep_knot(amp, phase[i], rate[i], off)
+                z[i], z_dot[i] = sweep_knot(amp, phase[i], rate[i], off)
     return herm, n_sub, amp if literal else 0.0
 
 
@@ -521,7 +513,7 @@ def _reset_env(truck, W, C, obs, info, noise, i, state, knots0, out):
 @kernel(inline="always", error_model="numpy")  # called once in each reset kernel
 def _start_knots(C, knots0, i, t):
     """Env ``i``'s sweep knots ``(z, ż)`` at its start time ``t`` (s) into ``knots0``, by
-    :func:`_begin_block`'s :func:`_sweep_knot` (bit for bit ``road.sweep``'s ``sample``), so a reset
+    :func:`_begin_block`'s ``road.sweep.sweep_knot`` (bit for bit its ``sample``), so a reset
     does not compile the Python-side sampler. Other excitations' knots are sampled by the shell."""
     exc_kind = int(C[C_EXC_KIND])
     if exc_kind != EXC_EXTERNAL:
@@ -529,7 +521,7 @@ def _start_knots(C, knots0, i, t):
         amp = C[C_EXC_AMP]
         phase, rate = sweep_phase_rate(t, exc_kind == EXC_SWEEP_LITERAL)
         for k in range(tracks):
-            knots0[k, i], knots0[tracks + k, i] = _sweep_knot(amp, phase, rate, _track_offset(C, k))
+            knots0[k, i], knots0[tracks + k, i] = sweep_knot(amp, phase, rate, _track_offset(C, k))
 
 
 @kernel(python=True, error_model="numpy")

@@ -112,6 +112,15 @@ def sweep_phase_rate(ti, literal):
     return _TWO_PI * (_F0_HZ * ti + _F1_HZ * integral), omega
 
 
+@kernel(inline="always", error_model="numpy")
+def sweep_knot(amp, phase, rate, offset):
+    """A sweep track's road knot ``(z, ż)`` = ``(A sin(φ − offset), A cos(φ − offset)·φ̇)`` (m, m/s)
+    at phase ``φ`` (rad) and phase rate ``φ̇`` (rad/s): the one formula of :meth:`RoadSweep.sample`,
+    :func:`literal_road` and the environments' fused step and reset."""
+    sp, cp = sincos(phase - offset)
+    return amp * sp, amp * cp * rate
+
+
 @kernel(error_model="numpy")
 def literal_branch(ti):
     """``sgn(sin 2πt)`` at ``ti`` (s) as ±1: which smooth piece of ``|sin 2πt|`` holds there."""
@@ -134,9 +143,9 @@ def literal_road(ti, amp, off0, off1, branch):
     omega_dot = _TWO_PI * _F1_HZ * _TWO_PI * (c * branch)
     phase = omega * ti
     rate = omega + ti * omega_dot
-    s0, c0 = sincos(phase - off0)
-    s1, c1 = sincos(phase - off1)
-    return amp * s0, amp * s1, amp * c0 * rate, amp * c1 * rate
+    z0, z0_dot = sweep_knot(amp, phase, rate, off0)
+    z1, z1_dot = sweep_knot(amp, phase, rate, off1)
+    return z0, z1, z0_dot, z1_dot
 
 
 @kernel(error_model="numpy")
@@ -159,9 +168,7 @@ def _sweep_tracks(t, amplitude, offsets, literal):
     for k in range(m):  # env loop innermost, so it vectorises
         off = offsets[k]
         for i in range(n):
-            sp, cp = sincos(phase[i] - off)
-            z[k, i] = amplitude * sp
-            zd[k, i] = amplitude * cp * rate[i]
+            z[k, i], zd[k, i] = sweep_knot(amplitude, phase[i], rate[i], off)
     return z, zd
 
 
