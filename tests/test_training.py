@@ -202,8 +202,12 @@ def test_off_policy_smoke_and_resume(tmp_path, algo):
     out = tmp_path / algo
     _train(out, steps=128, algo=algo, **over)
     assert list((out / "checkpoints").glob("model_replay_buffer_*_steps.pkl"))
-    _train(out, steps=256, algo=algo, **over)
-    assert training.latest_checkpoint(out)[1] == 256
+    _train(out, steps=512, algo=algo, **over)
+    assert training.latest_checkpoint(out)[1] == 512
+    # every checkpoint's model stays; of the replay buffers (each the whole buffer) the newest two
+    assert [s for _, s in training.checkpoints(out)] == [512, 384, 256, 128]
+    assert sorted(p.name for p in (out / "checkpoints").glob("model_replay_buffer_*_steps.pkl")) == [
+        "model_replay_buffer_384_steps.pkl", "model_replay_buffer_512_steps.pkl"]
     pol = agents.load_path(out / "best_model.zip")
     assert pol.decimation == 2 and pol.residual is None
 

@@ -276,8 +276,15 @@ def _save_model(model: Any, path: Path) -> None:
     atomic_save(path, model.save)
 
 
+#: Replay buffers kept in ``checkpoints/``: those of the newest checkpoints only. Each is the whole
+#: buffer (22 MB for SAC's 200 000 transitions on the truck), and a resume reads the newest
+#: readable checkpoint's; the one before stays for a resume whose newest checkpoint is unreadable.
+KEEP_REPLAY_BUFFERS = 2
+
+
 def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool) -> None:
-    """``checkpoints/model_<n>_steps.zip`` written last, after its statistics and replay buffer."""
+    """``checkpoints/model_<n>_steps.zip`` written last, after its statistics and replay buffer;
+    then the replay buffers older than the newest :data:`KEEP_REPLAY_BUFFERS` are removed."""
     d = out / "checkpoints"
     n = model.num_timesteps
     vn = model.get_vec_normalize_env()
@@ -286,6 +293,10 @@ def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool) -> None:
     if save_replay_buffer and hasattr(model, "save_replay_buffer"):
         atomic_save(d / f"model_replay_buffer_{n}_steps.pkl", model.save_replay_buffer)
     atomic_save(d / f"model_{n}_steps.zip", model.save)
+    buffers = sorted(((int(m.group(1)), p) for p in d.glob("model_replay_buffer_*_steps.pkl")
+                      if (m := re.fullmatch(r"model_replay_buffer_(\d+)_steps\.pkl", p.name))), reverse=True)
+    for _, p in buffers[KEEP_REPLAY_BUFFERS:]:
+        p.unlink(missing_ok=True)
 
 
 def _callbacks(out: Path, cfg: Mapping[str, Any], eval_env: Any, n_envs: int, progress: bool, best_so_far: float):
