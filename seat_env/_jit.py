@@ -46,9 +46,9 @@ def kernel(*, python: bool = False, **flags):
     one (unboxing each argument from a Python object, boxing the result) and a C-callback one.
     Each is generated, optimised by LLVM and cached per function, and the kernels' helpers take
     up to 33 arrays and scalars: leaving out the wrappers nobody calls cut a task's first-use
-    compile by about a fifth (docs/integrations.md, "First use"). No function here is used as a C callback, so none gets
-    that wrapper; the CPython one is kept only with ``python=True``, for what Python calls (the
-    step and reset kernels, public helpers, what tests call). Calling a function built without
+    compile by about a fifth (docs/integrations.md, "First use"). No function here is used as a
+    C callback, so none gets that wrapper; the CPython one is kept only with ``python=True``, for
+    what Python calls (the step and reset kernels, public helpers, what tests call). Calling a function built without
     it from Python raises ``TypeError`` naming it.
     """
     if python:

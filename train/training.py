@@ -282,21 +282,25 @@ def _save_model(model: Any, path: Path) -> None:
 KEEP_REPLAY_BUFFERS = 2
 
 
+def _replay_buffer_path(checkpoint: Path, steps: int) -> Path:
+    """The replay buffer saved beside ``checkpoints/model_<steps>_steps.zip``."""
+    return checkpoint.with_name(f"model_replay_buffer_{steps}_steps.pkl")
+
+
 def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool) -> None:
     """``checkpoints/model_<n>_steps.zip`` written last, after its statistics and replay buffer;
-    then the replay buffers older than the newest :data:`KEEP_REPLAY_BUFFERS` are removed."""
+    then the replay buffers of all but the newest :data:`KEEP_REPLAY_BUFFERS` checkpoints are removed."""
     d = out / "checkpoints"
     n = model.num_timesteps
+    zip_path = d / f"model_{n}_steps.zip"
     vn = model.get_vec_normalize_env()
     if vn is not None:
         save_obs_normalizer(vn, d / f"model_vecnormalize_{n}_steps.npz")
     if save_replay_buffer and hasattr(model, "save_replay_buffer"):
-        atomic_save(d / f"model_replay_buffer_{n}_steps.pkl", model.save_replay_buffer)
-    atomic_save(d / f"model_{n}_steps.zip", model.save)
-    buffers = sorted(((int(m.group(1)), p) for p in d.glob("model_replay_buffer_*_steps.pkl")
-                      if (m := re.fullmatch(r"model_replay_buffer_(\d+)_steps\.pkl", p.name))), reverse=True)
-    for _, p in buffers[KEEP_REPLAY_BUFFERS:]:
-        p.unlink(missing_ok=True)
+        atomic_save(_replay_buffer_path(zip_path, n), model.save_replay_buffer)
+    atomic_save(zip_path, model.save)
+    for path, steps in checkpoints(out)[KEEP_REPLAY_BUFFERS:]:
+        _replay_buffer_path(path, steps).unlink(missing_ok=True)
 
 
 def _callbacks(out: Path, cfg: Mapping[str, Any], eval_env: Any, n_envs: int, progress: bool, best_so_far: float):
@@ -453,7 +457,7 @@ def _resume_model(algo: str, cfg: Mapping[str, Any], venv: Any, out: Path, seed:
             warnings.warn(msg, stacklevel=2)
             print(f"warning: {msg}", file=sys.stderr)
             continue
-        rb = path.with_name(f"model_replay_buffer_{steps}_steps.pkl")
+        rb = _replay_buffer_path(path, steps)
         if algo != "ppo" and rb.exists():
             try:
                 model.load_replay_buffer(str(rb))
