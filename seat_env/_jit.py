@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import logging
+import time
 import types
 
 from numba import njit
 from numba.core.registry import CPUDispatcher  # the dispatcher class ``njit`` builds
 
 __all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_VECTOR_TRUCK", "kernel", "serial_and_parallel",
-           "rebound_copies", "is_cold", "announce_compile"]
+           "rebound_copies", "is_cold", "announce_compile", "expect_from_helper"]
 
 logger = logging.getLogger("seat_env")
 
@@ -36,6 +37,46 @@ class CompiledOnlyDispatcher(CPUDispatcher):
     def __call__(self, *args, **kwargs):
         raise TypeError(f"{self.py_func.__module__}.{self.py_func.__qualname__} is compiled for calls from "
                         "other compiled code only (seat_env._jit.kernel without python=True)")
+
+    def compile(self, sig):
+        """numba's compile (or load from its cache) of ``sig``; first, if a helper process is
+        compiling this function (:func:`expect_from_helper`), wait until its specialisation is in
+        the on-disk cache or the helper has ended, so that this process loads it instead of
+        compiling it a second time."""
+        helper = _helpers.pop(self, None)
+        if helper is not None and not self.signatures:
+            _wait_for_cache(self, sig, *helper)
+        return super().compile(sig)
+
+
+#: ``{dispatcher: (helper process, deadline)}``: functions another process is compiling now.
+_helpers: dict = {}
+
+
+def expect_from_helper(dispatcher, process, timeout: float = 120.0) -> None:
+    """Register that ``process`` (a ``subprocess.Popen``) is compiling ``dispatcher`` (a
+    compiled-only kernel) into the shared numba cache: this process's own compile of it waits
+    for that, up to ``timeout`` seconds, and then loads it (or compiles it after all, if the
+    helper failed or is late)."""
+    _helpers[dispatcher] = (process, time.monotonic() + timeout)
+
+
+def _wait_for_cache(dispatcher, sig, process, deadline: float, poll: float = 0.02) -> None:
+    """Until ``sig`` of ``dispatcher`` is in numba's cache index, ``process`` has exited or the
+    ``deadline`` (``time.monotonic``) has passed."""
+    cache = dispatcher._cache
+    try:
+        key = cache._index_key(sig, dispatcher.targetctx.codegen())
+    except Exception:  # noqa: BLE001 - numba internals differ across versions: the exit alone ends the wait
+        key = None
+    while process.poll() is None and time.monotonic() < deadline:
+        if key is not None:
+            try:
+                if key in cache._cache_file._load_index():
+                    return
+            except Exception:  # noqa: BLE001 - an index being replaced reads as not there yet
+                pass
+        time.sleep(poll)
 
 
 def kernel(*, python: bool = False, **flags):

@@ -45,7 +45,7 @@ from ..road.sweep import sweep_frequency_scalar, sweep_knot, sweep_phase_rate
 from .schema import CONSTS, INFO_ROWS, W_FIXED, index
 
 __all__ = ["INFO_ROWS", "W_FIXED", "CONSTS", "BLOCK", "MAX_COST", "STEP_KERNELS", "RESET_KERNELS", "step_kernel",
-           "is_literal_sweep", "env_step", "env_reset"]
+           "is_literal_sweep", "env_step", "env_reset", "END_BLOCK_CALLS"]
 
 # Index constants, by name from the declared layouts (seat_env.envs.schema).
 _R = index(INFO_ROWS)
@@ -443,6 +443,27 @@ def _env_step_seat_only(W, P, C, action, obs, info, noise, E, Z):
     for b in prange((n + BLOCK - 1) // BLOCK):
         lo = b * BLOCK
         _seat_only_block(W, P, C, action, obs, info, noise, E, Z, lo, min(n, lo + BLOCK))
+
+
+@kernel(python=True, error_model="numpy")
+def _end_block_call_truck(W, C, action, obs, info, noise, E, Z, lo, hi):
+    """:func:`_end_block` called as :func:`_truck_block` calls it (the same argument types, so
+    the same compiled specialisation). Its one use: the first-use compile helper
+    (:mod:`seat_env.envs._compile_helper`) calls it with ``lo == hi``, which compiles and caches
+    ``_end_block`` in a second process while the user's process compiles the rest."""
+    state, knots0, knots1, out = _model_rows(W, C, True)
+    _end_block(True, W, C, action, obs, info, noise, E, Z, lo, hi, state, knots0, knots1, out)
+
+
+@kernel(python=True, error_model="numpy")
+def _end_block_call_seat_only(W, C, action, obs, info, noise, E, Z, lo, hi):
+    """:func:`_end_block_call_truck` for :func:`_seat_only_block`'s call."""
+    state, knots0, knots1, out = _model_rows(W, C, False)
+    _end_block(False, W, C, action, obs, info, noise, E, Z, lo, hi, state, knots0, knots1, out)
+
+
+#: ``{model: _end_block's call}``, for the compile helper.
+END_BLOCK_CALLS = {"truck": _end_block_call_truck, "seat_only": _end_block_call_seat_only}
 
 
 #: ``{model: (serial, threaded)}`` compiled steps: one per model, so a task compiles only its
