@@ -41,6 +41,20 @@ def test_report_tables(tmp_path):
     assert float(agg.split("|")[3].split("[")[0]) == pytest.approx(1.075, abs=0.005)
 
 
+def test_the_report_counts_the_trials_of_its_sweep_file_not_yet_run(tmp_path):
+    (tmp_path / "sweep.yaml").write_text("name: t\ntier: short\ntasks: [PaperSeat, TruckSeat]\nseeds: [0, 1]\n"
+                                         "algorithms: [ppo, smc_qft]\n")
+    lines = [{**_line("smc_qft", t, None, 1.0, (1, 1, 1, 1)), "trial": f"smc_qft/{t}"} for t in ("PaperSeat", "TruckSeat")]
+    lines += [{**_line("ppo", "PaperSeat", 0, 0.5, (0.5,) * 4), "trial": "ppo/PaperSeat/s0"},
+              {**_line("ppo", "TruckSeat", 1, 0.0, (0.5,) * 4), "trial": "ppo/TruckSeat/s1", "status": "error"}]
+    (tmp_path / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
+    assert report.not_yet_run(tmp_path, report.read_results(tmp_path)) == {"ppo": (3, 4)}  # an errored trial is not done
+    md = report.build_report(tmp_path, n_resamples=100, plots=False)["markdown"]
+    assert "resumes them): ppo 3 of 4." in md
+    (tmp_path / "sweep.yaml").unlink()
+    assert report.not_yet_run(tmp_path, report.read_results(tmp_path)) == {}
+
+
 SHIPPED = sorted(p.parent for p in (Path(__file__).parents[1] / "docs" / "results").glob("*/results.jsonl"))
 
 
@@ -48,7 +62,9 @@ SHIPPED = sorted(p.parent for p in (Path(__file__).parents[1] / "docs" / "result
 def test_shipped_report_is_what_its_results_file_gives(folder, tmp_path):
     """docs/results.md quotes the shipped reports: each must be what ``seat-env report`` builds from
     the results file shipped beside it (not a report of an earlier state of the sweep)."""
-    shutil.copy(folder / "results.jsonl", tmp_path / "results.jsonl")
+    for name in ("results.jsonl", "sweep.yaml"):
+        if (folder / name).is_file():
+            shutil.copy(folder / name, tmp_path / name)
     built = report.build_report(tmp_path, plots=False)["markdown"].splitlines()
     shipped = (folder / "report" / "report.md").read_text(encoding="utf-8").split("\n## Plots")[0].splitlines()
     assert built[0] == f"# Benchmark results ({tmp_path})" and shipped[0] == f"# Benchmark results (docs/results/{folder.name})"

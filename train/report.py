@@ -25,7 +25,7 @@ import numpy as np
 from . import protocol
 from .sweep import algorithm_label, read_results
 
-__all__ = ["algorithm_label", "score_table", "better_on_all", "build_report", "main"]
+__all__ = ["algorithm_label", "score_table", "better_on_all", "not_yet_run", "build_report", "main"]
 
 
 def score_table(results: Sequence[Mapping[str, Any]]) -> tuple[list[str], dict[str, dict[str, list[dict]]]]:
@@ -46,6 +46,24 @@ def better_on_all(rec: Mapping[str, Any]) -> bool:
     """Whether a run beat the reference on every target metric (every ratio > 1) without failing."""
     ratios = [rec["ratios"].get(k) for k in protocol.SCORE_METRICS]
     return not rec["failed"] and all(r is not None and r > 1.0 for r in ratios)
+
+
+def not_yet_run(out: Path, results: Sequence[Mapping[str, Any]]) -> dict[str, tuple[int, int]]:
+    """``{algorithm: (trials without an ok result, trials planned)}`` of the sweep file stored beside
+    the results (``OUT/sweep.yaml``, as ``seat-env sweep`` writes it), for the algorithms with any
+    such trial; empty when there is no sweep file."""
+    from .sweep import load_sweep, plan_trials
+
+    stamp = out / "sweep.yaml"
+    if not stamp.is_file():
+        return {}
+    done = {r["trial"] for r in results if r.get("status") == "ok"}
+    counts: dict[str, list[int]] = {}
+    for t in plan_trials(load_sweep(stamp)):
+        c = counts.setdefault(algorithm_label(t), [0, 0])
+        c[0] += t["trial"] not in done
+        c[1] += 1
+    return {a: (n, total) for a, (n, total) in counts.items() if n}
 
 
 def _fmt(v: float, digits: int = 3) -> str:
@@ -90,6 +108,11 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
     partial = sorted(set(table) - set(complete))
     if partial:
         lines += ["", f"Not in the aggregate (missing tasks): {', '.join(partial)}."]
+    unfinished = not_yet_run(out, results)
+    if unfinished:
+        lines += ["", "Not run to the end yet (trials of the sweep file stored beside the results, `sweep.yaml`; "
+                  "the same `seat-env sweep` command resumes them): "
+                  + ", ".join(f"{a} {n} of {total}" for a, (n, total) in unfinished.items()) + "."]
     for t in tasks:
         lines += ["", f"## {t}", "", "| algorithm | seeds | score IQM [95 % CI] | "
                   + " | ".join(f"{k} ratio" for k in protocol.SCORE_METRICS)
