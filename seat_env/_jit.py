@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 import time
 import types
 
@@ -62,8 +63,9 @@ def expect_from_helper(dispatcher, process, timeout: float = 120.0) -> None:
 
 
 def _wait_for_cache(dispatcher, sig, process, deadline: float, poll: float = 0.02) -> None:
-    """Until ``sig`` of ``dispatcher`` is in numba's cache index, ``process`` has exited or the
-    ``deadline`` (``time.monotonic``) has passed."""
+    """Until ``sig`` of ``dispatcher`` is in numba's cache (its index names it and the data file
+    is written: numba saves the index first), ``process`` has exited or the ``deadline``
+    (``time.monotonic``) has passed."""
     cache = dispatcher._cache
     try:
         key = cache._index_key(sig, dispatcher.targetctx.codegen())
@@ -72,7 +74,9 @@ def _wait_for_cache(dispatcher, sig, process, deadline: float, poll: float = 0.0
     while process.poll() is None and time.monotonic() < deadline:
         if key is not None:
             try:
-                if key in cache._cache_file._load_index():
+                files = cache._cache_file
+                name = files._load_index().get(key)
+                if name is not None and os.path.exists(files._data_path(name)):
                     return
             except Exception:  # noqa: BLE001 - an index being replaced reads as not there yet
                 pass

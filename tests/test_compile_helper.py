@@ -27,11 +27,12 @@ CHILD = textwrap.dedent("""
     from seat_env import _jit
     from seat_env.envs import _compile_helper, _shell
 
-    started = []
+    started, helpers = [], []
     real_start = _compile_helper.start
     def spy(model, step):
         p = real_start(model, step)
         started.append(p is not None)
+        helpers.extend([p] if p is not None else [])
         return p
     _compile_helper.start = spy
     import seat_env.envs.core as core
@@ -44,7 +45,8 @@ CHILD = textwrap.dedent("""
         obs, *_ = env.step(np.array([0.3 * np.sin(0.7 * k)], dtype=np.float32))
         trace.append(obs.tolist())
     stats = _shell._end_block.stats
-    print(json.dumps({"started": started, "hits": sum(stats.cache_hits.values()),
+    exits = [p.wait(timeout=300) for p in helpers]
+    print(json.dumps({"started": started, "helper_exit": exits, "hits": sum(stats.cache_hits.values()),
                       "misses": sum(stats.cache_misses.values()), "trace": trace}))
 """)
 
@@ -63,7 +65,7 @@ needs_two_cpus = pytest.mark.skipif(_compile_helper._usable_cpus() < 2, reason="
 @needs_two_cpus
 def test_the_user_process_loads_the_shell_the_helper_compiled_and_steps_the_same(tmp_path):
     with_helper = _cold_run("SeatEnv/TruckSeat-v1", tmp_path / "a")
-    assert with_helper["started"] == [True]
+    assert with_helper["started"] == [True] and with_helper["helper_exit"] == [0]
     # the shell came from the cache the helper wrote (the user's process waited for it), not compiled here
     assert (with_helper["hits"], with_helper["misses"]) == (1, 0)
     alone = _cold_run("SeatEnv/TruckSeat-v1", tmp_path / "b", helper=False)
@@ -75,7 +77,7 @@ def test_the_user_process_loads_the_shell_the_helper_compiled_and_steps_the_same
 @needs_two_cpus
 def test_the_seat_only_model_has_its_helper_too(tmp_path):
     run = _cold_run("SeatEnv/PaperSeat-v1", tmp_path)
-    assert run["started"] == [True]
+    assert run["started"] == [True] and run["helper_exit"] == [0]
     assert (run["hits"], run["misses"]) == (1, 0)
 
 
@@ -100,10 +102,26 @@ class _NoCacheYet:
             def _load_index():
                 return {}
 
+            @staticmethod
+            def _data_path(name):
+                return name
+
     class targetctx:
         @staticmethod
         def codegen():
             return None
+
+
+def _cached(data_path):
+    """A stand-in whose index names the signature's data file ``data_path``."""
+    class Cached(_NoCacheYet):
+        class _cache(_NoCacheYet._cache):
+            class _cache_file(_NoCacheYet._cache._cache_file):
+                @staticmethod
+                def _load_index():
+                    return {("key", ()): str(data_path)}
+
+    return Cached
 
 
 def test_the_wait_ends_when_the_helper_exits_or_at_the_deadline():
@@ -115,16 +133,15 @@ def test_the_wait_ends_when_the_helper_exits_or_at_the_deadline():
     assert 0.15 < time.monotonic() - t0 < 5.0  # the deadline ended it
 
 
-def test_the_wait_ends_as_soon_as_the_signature_is_in_the_cache():
-    class Cached(_NoCacheYet):
-        class _cache(_NoCacheYet._cache):
-            class _cache_file:
-                @staticmethod
-                def _load_index():
-                    return {("key", ()): "entry"}
-
+def test_the_wait_ends_once_the_signature_and_its_data_file_are_in_the_cache(tmp_path):
+    data = tmp_path / "f.nbc"
     t0 = time.monotonic()
-    _jit._wait_for_cache(Cached, (), _FakeProcess(30.0), deadline=t0 + 30.0)
+    # numba writes the index before the data file: an index entry alone does not end the wait
+    _jit._wait_for_cache(_cached(data), (), _FakeProcess(0.3), deadline=t0 + 30.0)
+    assert time.monotonic() - t0 > 0.25
+    data.write_bytes(b"x")
+    t0 = time.monotonic()
+    _jit._wait_for_cache(_cached(data), (), _FakeProcess(30.0), deadline=t0 + 30.0)
     assert time.monotonic() - t0 < 5.0
 
 
