@@ -10,15 +10,17 @@ import types
 from numba import njit
 from numba.core.registry import CPUDispatcher  # the dispatcher class ``njit`` builds
 
-__all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_VECTOR_TRUCK", "kernel", "serial_and_parallel",
+__all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_ONE_CORE", "COMPILE_SECONDS_VECTOR_TRUCK", "kernel", "serial_and_parallel",
            "rebound_copies", "is_cold", "announce_compile", "expect_from_helper"]
 
 logger = logging.getLogger("seat_env")
 
 #: Seconds the first compile of one task's fused step and reset takes (cold ``make`` + ``reset`` +
-#: first ``step`` of a single env, benchmarks/bench_startup.py, on the 2-core VM when idle:
-#: TruckSeat 12-15 s, PaperSeat 10 s on its AMD EPYC host of 2026-12-20; less on a faster machine).
-COMPILE_SECONDS = 15
+#: first ``step`` of a single env, benchmarks/bench_startup.py, on the 2-core VM when idle, its AMD
+#: EPYC host of 2026-12-20): with the compile helper on the second core (seat_env.envs._compile_helper),
+#: TruckSeat and PaperSeat 8.4-9.9 s; on one core (:data:`COMPILE_SECONDS_ONE_CORE`) 13-16 s.
+COMPILE_SECONDS = 10
+COMPILE_SECONDS_ONE_CORE = 15
 #: The same for a truck vector env of 8 or more envs, whose vectorised physics kernel is inlined at
 #: numba's IR level (docs/model.md, "Integrator": 86 s measured on the development machine).
 COMPILE_SECONDS_VECTOR_TRUCK = 90
