@@ -14,7 +14,7 @@ import baselines  # noqa: E402
 from seat_env.envs import TASK_IDS  # noqa: E402
 from seat_env.envs.sb3 import make_sb3_vec_env  # noqa: E402
 from train import agents, training  # noqa: E402
-from train.loading import load_obs_normalizer, restore_vec_normalize  # noqa: E402
+from train.loading import SB3Policy, load_obs_normalizer, restore_vec_normalize  # noqa: E402
 from train.residual import DecimationVecEnv, LearnedPolicy, ResidualVecEnv, combine  # noqa: E402
 
 #: A tiny PPO config: 2 envs x 64 steps per update, 0.3 s episodes, evaluation every 128 steps.
@@ -292,8 +292,11 @@ def test_shipped_agents_load_by_name():
 
     for name in agents.available():
         pol = resolve_policy(f"learned:{name}")
-        assert isinstance(pol, LearnedPolicy) and pol.residual is not None
         meta = agents.metadata(name)
+        if meta.get("residual"):  # rebuilt as trained: the correction on its baseline
+            assert isinstance(pol, LearnedPolicy) and pol.residual["baseline"] == meta["residual"]["baseline"]
+        else:  # an agent trained from scratch at 1 kHz is SB3's model behind the observation normaliser
+            assert isinstance(pol, SB3Policy) and pol.model.__class__.__name__ == meta["algo"]
         assert meta["env_id"] == task_id(name)  # picked from the published sweep on the official ids
         # small enough to ship in the repo: a residual-SAC zip ([256, 256] actor, two critics, their
         # targets and three Adam states, all SB3's loader needs) is 3.1 MB, a PPO one 0.15 MB

@@ -7,7 +7,7 @@ with no unpickling at all (``train.loading``).
 
 >>> from train import agents
 >>> agents.available()                       # doctest: +SKIP
-['PaperSeat', 'TruckSeat', 'TruckSeatRandom']
+['PaperSeat', 'TruckSeat', 'TruckSeatRandom', 'TruckSeatRoad']
 >>> policy = agents.load_path("runs/x/best_model.zip")   # a trained run   # doctest: +SKIP
 >>> from train.evaluate import evaluate
 >>> evaluate("SeatEnv/TruckSeat-v0", policy, episodes=4, seed=10_000)      # doctest: +SKIP
