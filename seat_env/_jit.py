@@ -8,10 +8,11 @@ import time
 import types
 
 from numba import njit
+from numba.core import sigutils
 from numba.core.registry import CPUDispatcher  # the dispatcher class ``njit`` builds
 
-__all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_ONE_CORE", "COMPILE_SECONDS_VECTOR_TRUCK", "kernel", "serial_and_parallel",
-           "rebound_copies", "is_cold", "announce_compile", "expect_from_helper"]
+__all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_ONE_CORE", "COMPILE_SECONDS_VECTOR_TRUCK", "kernel",
+           "serial_and_parallel", "rebound_copies", "is_cold", "announce_compile", "expect_from_helper"]
 
 logger = logging.getLogger("seat_env")
 
@@ -46,9 +47,8 @@ class CompiledOnlyDispatcher(CPUDispatcher):
         compiling this function (:func:`expect_from_helper`), wait until its specialisation is in
         the on-disk cache or the helper has ended, so that this process loads it instead of
         compiling it a second time."""
-        helper = _helpers.pop(self, None)
-        if helper is not None and not self.signatures:
-            _wait_for_cache(self, sig, *helper)
+        if self in _helpers and tuple(sigutils.normalize_signature(sig)[0]) not in self.overloads:
+            _wait_for_cache(self, sig, *_helpers.pop(self))
         return super().compile(sig)
 
 
