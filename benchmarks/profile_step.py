@@ -65,7 +65,7 @@ for _ in range(steps):
     env.step(action)
 dt = (time.perf_counter() - t0) / steps
 with open(out, "w") as f:
-    json.dump({"symbols": symbols, "us_per_step": dt * 1e6, "t_loop": [t0, time.perf_counter()]}, f)
+    json.dump({"symbols": symbols, "us_per_step": dt * 1e6}, f)
 """
 
 

@@ -23,7 +23,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from . import protocol
-from .sweep import algorithm_label, read_results
+from .sweep import algorithm_label, load_sweep, plan_trials, read_results
 
 __all__ = ["algorithm_label", "score_table", "better_on_all", "not_yet_run", "build_report", "main"]
 
@@ -52,8 +52,6 @@ def not_yet_run(out: Path, results: Sequence[Mapping[str, Any]]) -> dict[str, tu
     """``{algorithm: (trials without an ok result, trials planned)}`` of the sweep file stored beside
     the results (``OUT/sweep.yaml``, as ``seat-env sweep`` writes it), for the algorithms with any
     such trial; empty when there is no sweep file."""
-    from .sweep import load_sweep, plan_trials
-
     stamp = out / "sweep.yaml"
     if not stamp.is_file():
         return {}

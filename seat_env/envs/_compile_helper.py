@@ -22,7 +22,10 @@ import os
 import subprocess
 import sys
 
+from numba.core import config
+
 from .._jit import expect_from_helper, is_cold
+from ._shell import END_BLOCK_CALLS, _end_block
 
 __all__ = ["ENV_SWITCH", "start"]
 
@@ -45,16 +48,12 @@ def start(model: str, step_kernel) -> subprocess.Popen | None:
     """Launch the helper for ``model`` (``"truck"``/``"seat_only"``) if ``step_kernel`` (the step
     this process will run) and the shell are both still to be compiled, the helper is not
     switched off and this process may use two CPUs. Returns the helper's process, or None."""
-    from ._shell import END_BLOCK_CALLS, _end_block
-
     if os.environ.get(ENV_SWITCH, "1") == "0" or _usable_cpus() < 2:
         return None
     if not (is_cold(step_kernel) and is_cold(END_BLOCK_CALLS[model])):
         return None
     env = dict(os.environ)
     env[ENV_SWITCH] = "0"
-    from numba.core import config
-
     if config.CACHE_DIR:  # set in this process, perhaps not through the environment
         env["NUMBA_CACHE_DIR"] = config.CACHE_DIR
     try:
@@ -69,8 +68,7 @@ def start(model: str, step_kernel) -> subprocess.Popen | None:
 def _compile(model: str) -> None:
     """The helper's work: ``_end_block``'s call of ``model`` on a one-env simulation of its task,
     with an empty env range (nothing is computed; the call compiles and caches it)."""
-    from ._shell import END_BLOCK_CALLS
-    from .config import make_config
+    from .config import make_config  # not at the top: core imports this module
     from .core import SeatSimulation
 
     sim = SeatSimulation(make_config(_TASK_OF_MODEL[model]), 1)
