@@ -114,7 +114,7 @@ def test_a_failing_trial_is_recorded_and_the_others_run(tmp_path):
 
 SHIPPED_SWEEPS = {"smoke": 4, "short": 4 * 5 * 5 + 6 * 5, "standard": 4 * 5 * 5 + 6 * 5,
                   "residual_variants": 2 * 5 * 5 + 5, "residual_standard": 5 * 5 + 5,
-                  "residual_history": 5 * 5 + 5}
+                  "residual_history": 5 * 5 + 5, "residual_lowpass": 5 * 5 + 5}
 
 
 def test_every_shipped_sweep_file_is_counted():

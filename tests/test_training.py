@@ -349,18 +349,51 @@ def test_frame_stack_config_and_hp_penalty(tmp_path):
     assert lower > 0
 
 
-@pytest.mark.parametrize("k", [4])
-def test_frame_stacked_zero_init_residual_is_smc_qft_and_policy_matches_wrappers(tmp_path, k):
-    """An untrained zero-init frame-stacked residual agent is smc_qft; a trained one's LearnedPolicy
-    (with its own per-env history) gives the training wrappers' actions."""
+def test_lowpass_correction_is_a_first_order_lag_and_restarts_each_episode():
+    """``residual.lowpass_hz``: a held agent action reaches the valve through the exact step
+    response of ``τ ċ = a − c`` (1 − e^(−t/τ), τ = 1/(2π f)); the filter state is the agent's
+    last observation entry and starts at 0 in every episode."""
+    f, scale, n_ep = 20.0, 0.05, 30
+    cfg = training.merge_config(training.DEFAULTS, training.merge_config(
+        TINY, {"residual": {"enabled": True, "scale": scale, "obs_baseline_action": True, "lowpass_hz": f}}))
+    v = training.build_vec_env("TruckSeat", cfg, 2, 0, {"episode_duration": n_ep * 1e-3})
+    res = v.venv
+    assert isinstance(res, ResidualVecEnv) and v.observation_space.shape == (14,)  # 12 + base action + c
+    obs = v.reset()
+    assert not obs[:, -1].any()
+    a = np.array([[1.0], [-0.5]], np.float32)
+    tau = 1.0 / (2 * np.pi * f)
+    for j in range(1, 2 * n_ep + 1):
+        obs, _, done, infos = v.step(a)
+        jj = (j - 1) % n_ep + 1  # steps into the current episode
+        c = a[:, 0] * (1.0 - np.exp(-jj * 1e-3 / tau))
+        np.testing.assert_allclose(res.last_action[:, 0], np.clip(res.last_baseline_action[:, 0] + scale * c, -1, 1),
+                                   rtol=0, atol=1e-7)
+        if jj == n_ep:
+            assert done.all()
+            np.testing.assert_allclose([i["terminal_observation"][-1] for i in infos], c, rtol=1e-6)
+            assert not obs[:, -1].any()  # the next episode starts at rest
+        else:
+            assert not done.any()
+            np.testing.assert_allclose(obs[:, -1], c, rtol=1e-6)
+    with pytest.raises(ValueError, match="lowpass_hz"):
+        ResidualVecEnv(make_sb3_vec_env("TruckSeat", num_envs=1, seed=0), lowpass_hz=-1.0)
+
+
+@pytest.mark.parametrize("k,lowpass_hz", [(4, 0.0), (1, 20.0)])
+def test_frame_stacked_zero_init_residual_is_smc_qft_and_policy_matches_wrappers(tmp_path, k, lowpass_hz):
+    """An untrained zero-init frame-stacked (or low-passed) residual agent is smc_qft; a trained
+    one's LearnedPolicy (with its own per-env history or filter state) gives the training
+    wrappers' actions."""
     from train.evaluate import evaluate
 
-    res_cfg = {"enabled": True, "scale": 0.2, "obs_baseline_action": True, "hp_penalty": 10.0}
+    res_cfg = {"enabled": True, "scale": 0.2, "obs_baseline_action": True, "hp_penalty": 10.0,
+               "lowpass_hz": lowpass_hz}
     best = _train(tmp_path / "zi", env_id="SeatEnv/TruckSeatRandom-v0", steps=128, zero_init=True, frame_stack=k,
                   residual=res_cfg, policy_kwargs={"net_arch": [16, 16], "log_std_init": -2.5},
                   algo_kwargs={"n_steps": 64, "batch_size": 64, "n_epochs": 1, "learning_rate": 0.0})
     pol = agents.load_path(best)
-    assert isinstance(pol, LearnedPolicy) and pol.frame_stack == k
+    assert isinstance(pol, LearnedPolicy) and pol.frame_stack == k and pol.lowpass_hz == lowpass_hz
     kw = {"episode_duration": 1.2, "t_reach": 0.2}
     got = evaluate("SeatEnv/TruckSeatRandom-v0", pol, 2, 10_000, env_kwargs=kw, progress=False)
     ref = evaluate("SeatEnv/TruckSeatRandom-v0", "smc_qft", 2, 10_000, env_kwargs=kw, progress=False)
@@ -369,24 +402,24 @@ def test_frame_stacked_zero_init_residual_is_smc_qft_and_policy_matches_wrappers
             assert g["metrics"][m] == pytest.approx(r["metrics"][m], rel=1e-9, abs=1e-12), m
 
     # a trained (non-zero) agent: LearnedPolicy == training wrapper chain, across episode ends
-    best = _train(tmp_path / "tr", env_id="SeatEnv/TruckSeatRandom-v0", steps=256, frame_stack=k,
-                  residual={"enabled": True, "scale": 0.1, "obs_baseline_action": True})
+    trained = {"enabled": True, "scale": 0.1, "obs_baseline_action": True, "lowpass_hz": lowpass_hz}
+    best = _train(tmp_path / "tr", env_id="SeatEnv/TruckSeatRandom-v0", steps=256, frame_stack=k, residual=trained)
     pol = agents.load_path(best)
     assert pol.frame_stack == k
-    cfg = training.merge_config(training.DEFAULTS, training.merge_config(
-        TINY, {"frame_stack": k, "residual": {"enabled": True, "scale": 0.1, "obs_baseline_action": True}}))
+    cfg = training.merge_config(training.DEFAULTS, training.merge_config(TINY, {"frame_stack": k, "residual": trained}))
     chain = training.build_vec_env("TruckSeatRandom", cfg, 2, 10_000, {"episode_duration": 0.05})
     chain = restore_vec_normalize(chain, load_obs_normalizer(best.with_name("best_model_vecnormalize.npz")),
                                   training=False)
-    res = chain.venv.venv.venv  # VecNormalize -> VecMonitor -> VecFrameStack -> ResidualVecEnv
+    res = chain.venv.venv.venv if k > 1 else chain.venv.venv  # VecNormalize -> VecMonitor -> (VecFrameStack) -> ResidualVecEnv
     assert isinstance(res, ResidualVecEnv)
     obs_n = chain.reset()
     pol.reset(res.venv.venv.sim.nominal_params(), 2)
     start = np.ones(2, dtype=bool)
     d = res.observation_space.shape[0]
+    extra = 1 + int(lowpass_hz > 0)  # the base action (and the filter state) after the env's entries
     moved = 0
     for _ in range(130):  # crosses two episode ends (50 steps each)
-        raw_obs = chain.get_original_obs()[:, -d:-1]  # newest frame, without the base action
+        raw_obs = chain.get_original_obs()[:, -d:-extra]  # newest frame, the env's own entries
         a_pol, _ = pol.predict(raw_obs, episode_start=start)
         a_agent, _ = pol.model.predict(obs_n, deterministic=True)
         obs_n, _, done, _ = chain.step(a_agent)

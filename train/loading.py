@@ -85,7 +85,8 @@ def policy_meta(algo: str, env_id: str, cfg: Mapping[str, Any]) -> dict[str, Any
             "policy_kwargs": dict(cfg.get("policy_kwargs") or {}),
             "residual": ({"baseline": res.get("baseline", "smc_qft"), "scale": float(res.get("scale", 0.2)),
                           "baseline_kwargs": res.get("baseline_kwargs") or {},
-                          "obs_baseline_action": bool(res.get("obs_baseline_action", False))}
+                          "obs_baseline_action": bool(res.get("obs_baseline_action", False)),
+                          "lowpass_hz": float(res.get("lowpass_hz", 0.0) or 0.0)}
                          if res.get("enabled") else None)}
 
 

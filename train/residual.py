@@ -10,7 +10,13 @@
   ``episode_start`` (the adapter resets finished envs in the same step, so the observation
   after a done is the new episode's first). With ``obs_baseline_action=True`` the baseline's
   action for the current observation is appended to the agent's observation (one more entry,
-  in [-1, 1]), so the agent sees what it corrects.
+  in [-1, 1]), so the agent sees what it corrects. With ``lowpass_hz=f > 0`` the correction is
+  smoothed inside the policy: the agent's action sets the target of a first-order low-pass at
+  ``f`` Hz, run at the physics rate (``c ← c + β (clip(a, -1, 1) − c)``, ``β = 1 − e^(−2π f dt)``:
+  the exact discretisation of ``τ ċ = a − c``, ``τ = 1/(2π f)``, for an input held over each
+  step), ``u = clip(u_baseline + residual_scale · c, -1, 1)``; ``c`` starts at 0 each episode and
+  is appended to the agent's observation (after the baseline action), so the agent sees the
+  state it moves and its problem stays Markov.
 * :class:`DecimationVecEnv` — the agent acts every ``k`` physics steps: its action is held
   (repeated) ``k`` times and the ``k`` rewards are summed. An env whose episode ends inside a
   window reports the end (``done``, ``terminal_observation``, ``episode_metrics``) at the end of
@@ -41,7 +47,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 import baselines
 
 __all__ = ["ResidualVecEnv", "DecimationVecEnv", "LearnedPolicy", "combine", "augment_obs", "nominal_params_of",
-           "zero_init_policy", "stack_frames", "highpass_coef"]
+           "zero_init_policy", "stack_frames", "smooth_correction", "highpass_coef", "lowpass_coef"]
 
 
 def combine(base_action: np.ndarray, agent_action: np.ndarray, scale: float) -> np.ndarray:
@@ -57,6 +63,12 @@ def augment_obs(obs: np.ndarray, base_action: np.ndarray) -> np.ndarray:
     return np.concatenate([obs, np.asarray(base_action, dtype=np.float32).reshape(obs.shape[0], 1)], axis=1)
 
 
+def smooth_correction(corr: np.ndarray, agent_action: np.ndarray, beta: float) -> np.ndarray:
+    """One physics step of the correction's low-pass: ``c + β (clip(a, -1, 1) − c)``, float64 (N,)."""
+    a = np.clip(np.asarray(agent_action, dtype=np.float64).reshape(-1), -1.0, 1.0)
+    return corr + beta * (a - corr)
+
+
 def stack_frames(stack: np.ndarray, obs: np.ndarray, start: np.ndarray) -> np.ndarray:
     """One step of SB3's ``VecFrameStack`` (1-D observations) on ``stack`` (N, k·d), in place.
 
@@ -68,6 +80,19 @@ def stack_frames(stack: np.ndarray, obs: np.ndarray, start: np.ndarray) -> np.nd
     stack[:, :-d] = stack[:, d:].copy()
     stack[:, -d:] = obs
     return stack
+
+
+def lowpass_coef(cutoff_hz: float, dt: float) -> float:
+    """``β = 1 − exp(−2π f dt)`` of the first-order low-pass ``c[n] = c[n-1] + β (a[n] − c[n-1])``:
+    the exact step of ``τ ċ = a − c`` (``τ = 1/(2π f)``) over ``dt`` with ``a`` held (zero-order hold)."""
+    return float(-np.expm1(-2.0 * np.pi * float(cutoff_hz) * float(dt)))
+
+
+def _check_lowpass(lowpass_hz: float) -> float:
+    if not (isinstance(lowpass_hz, (int, float, np.floating, np.integer)) and np.isfinite(lowpass_hz)
+            and lowpass_hz >= 0):
+        raise ValueError(f"residual lowpass_hz must be a finite number >= 0 (0: off), got {lowpass_hz!r}")
+    return float(lowpass_hz)
 
 
 def highpass_coef(cutoff_hz: float, dt: float) -> float:
@@ -91,8 +116,11 @@ class ResidualVecEnv(VecEnvWrapper):
 
     def __init__(self, venv: VecEnv, residual_scale: float = 0.2, baseline: str = "smc_qft",
                  baseline_kwargs: Mapping[str, Any] | None = None, obs_baseline_action: bool = False,
-                 hp_penalty: float = 0.0, hp_cutoff_hz: float = 20.0, dt: float = 1e-3):
+                 hp_penalty: float = 0.0, hp_cutoff_hz: float = 20.0, dt: float = 1e-3, lowpass_hz: float = 0.0):
         self.obs_baseline_action = bool(obs_baseline_action)
+        self.lowpass_hz = _check_lowpass(lowpass_hz)
+        self._beta = lowpass_coef(self.lowpass_hz, dt) if self.lowpass_hz > 0 else 1.0
+        self._corr: np.ndarray | None = None  # the smoothed correction c (lowpass_hz > 0)
         if not (np.isfinite(hp_penalty) and hp_penalty >= 0):
             raise ValueError(f"hp_penalty must be a finite number >= 0, got {hp_penalty!r}")
         self.hp_penalty = float(hp_penalty)
@@ -101,11 +129,12 @@ class ResidualVecEnv(VecEnvWrapper):
         self._hp_prev: np.ndarray | None = None
         self._hp_fresh: np.ndarray | None = None
         space = venv.observation_space
-        if self.obs_baseline_action:
+        extra = int(self.obs_baseline_action) + int(self.lowpass_hz > 0)
+        if extra:
             from gymnasium import spaces
 
-            space = spaces.Box(np.append(space.low, -1.0).astype(np.float32),
-                               np.append(space.high, 1.0).astype(np.float32), dtype=np.float32)
+            space = spaces.Box(np.append(space.low, [-1.0] * extra).astype(np.float32),
+                               np.append(space.high, [1.0] * extra).astype(np.float32), dtype=np.float32)
         super().__init__(venv, observation_space=space)
         if not (np.isfinite(residual_scale) and residual_scale >= 0):
             raise ValueError(f"residual_scale must be a finite number >= 0, got {residual_scale!r}")
@@ -116,15 +145,22 @@ class ResidualVecEnv(VecEnvWrapper):
         self.last_baseline_action: np.ndarray | None = None
         self.last_action: np.ndarray | None = None
 
+    def _agent_obs(self, obs: np.ndarray, base: np.ndarray, corr: np.ndarray | None) -> np.ndarray:
+        """The agent's observation: ``obs`` (+ the base action) (+ the smoothed correction)."""
+        if self.obs_baseline_action:
+            obs = augment_obs(obs, base)
+        return augment_obs(obs, corr) if corr is not None else obs
+
     def _observe(self, obs: np.ndarray, start: np.ndarray) -> np.ndarray:
         """Run the baseline on the new raw observation; the agent's observation (+ base action)."""
         base, _ = self.baseline.predict(obs, episode_start=start)
         self._base = np.asarray(base, dtype=np.float32).reshape(self.num_envs, 1)
-        return augment_obs(obs, self._base) if self.obs_baseline_action else obs
+        return self._agent_obs(obs, self._base, self._corr)
 
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
         self.baseline.reset(nominal_params_of(self.venv), self.num_envs)
+        self._corr = np.zeros(self.num_envs) if self.lowpass_hz > 0 else None
         self._hp_y = np.zeros(self.num_envs)
         self._hp_prev = np.zeros(self.num_envs)
         self._hp_fresh = np.ones(self.num_envs, dtype=bool)
@@ -134,6 +170,9 @@ class ResidualVecEnv(VecEnvWrapper):
         if self._base is None:
             raise RuntimeError("ResidualVecEnv.reset() must be called before step()")
         self.last_baseline_action = self._base
+        if self._corr is not None:
+            self._corr = smooth_correction(self._corr, actions, self._beta)
+            actions = self._corr
         self.last_action = combine(self._base, actions, self.residual_scale)
         self.venv.step_async(self.last_action)
 
@@ -150,13 +189,16 @@ class ResidualVecEnv(VecEnvWrapper):
             self._hp_prev = u
             rew = (np.asarray(rew, dtype=np.float32) - np.float32(self.hp_penalty) * (self._hp_y ** 2).astype(np.float32))
             self._hp_fresh = done_mask.copy()
-        if self.obs_baseline_action:
-            # terminal observations get a baseline action too (for bootstrapping), without
-            # touching the baseline's state: its value is the last one of the ended episode
+        if self.obs_baseline_action or self._corr is not None:
+            # terminal observations get the agent's extra entries too (for bootstrapping), without
+            # touching the baseline's state: the last base action and correction of the ended episode
             for i in np.flatnonzero(done_mask):
                 if "terminal_observation" in infos[i]:
-                    infos[i]["terminal_observation"] = np.append(infos[i]["terminal_observation"],
-                                                                 self._base[i, 0]).astype(np.float32)
+                    corr = None if self._corr is None else self._corr[i:i + 1]
+                    infos[i]["terminal_observation"] = self._agent_obs(
+                        infos[i]["terminal_observation"][None], self._base[i:i + 1], corr)[0]
+        if self._corr is not None:
+            self._corr[done_mask] = 0.0  # a new episode starts at rest
         return self._observe(obs, done_mask.copy()), rew, done, infos
 
 
@@ -204,8 +246,10 @@ class LearnedPolicy:
     decimation : the agent acts every ``decimation`` steps (per env, counted from its episode
         start); between, its last action is held.
     residual : ``None`` or ``{"baseline": "smc_qft", "scale": 0.2, "baseline_kwargs": {},
-        "obs_baseline_action": False}`` (the last: the baseline action is appended to the
-        agent's observation, as :class:`ResidualVecEnv` does in training).
+        "obs_baseline_action": False, "lowpass_hz": 0}`` (``obs_baseline_action``: the baseline
+        action is appended to the agent's observation; ``lowpass_hz > 0``: the correction is
+        smoothed and its state appended after it — both as :class:`ResidualVecEnv` does in
+        training; the filter's step is the env's ``dt`` from ``nominal_params``).
     frame_stack : the agent sees its last ``frame_stack`` (normalised-before: raw) observations,
         oldest first, zero-padded at episode start — what ``VecFrameStack`` gives in training;
         a per-env history, updated whenever the agent acts.
@@ -225,15 +269,21 @@ class LearnedPolicy:
         self.baseline = (baselines.make(self.residual.get("baseline", "smc_qft"),
                                         **dict(self.residual.get("baseline_kwargs") or {}))
                          if self.residual else None)
+        self.lowpass_hz = _check_lowpass(self.residual.get("lowpass_hz", 0.0) or 0.0) if self.residual else 0.0
+        self._beta = 1.0
         self._held: np.ndarray | None = None
         self._count: np.ndarray | None = None
+        self._corr: np.ndarray | None = None
 
     def reset(self, nominal_params: Mapping[str, Any], n_envs: int = 1) -> None:
         if self.baseline is not None:
             self.baseline.reset(nominal_params, n_envs)
+        if self.lowpass_hz > 0:
+            self._beta = lowpass_coef(self.lowpass_hz, float(nominal_params["dt"]))
         self._held = None
         self._count = None
         self._stack = None
+        self._corr = None
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
@@ -245,18 +295,23 @@ class LearnedPolicy:
         if self._held is None or self._held.shape[0] != n:
             self._held = np.zeros((n, 1), dtype=np.float32)
             self._count = np.zeros(n, dtype=np.int64)
+            self._corr = np.zeros(n) if self.lowpass_hz > 0 else None
             start = np.ones(n, dtype=bool)
         else:
             start = (np.zeros(n, dtype=bool) if episode_start is None
                      else np.asarray(episode_start, dtype=bool).reshape(n))
         assert self._count is not None
         self._count[start] = 0
+        if self._corr is not None:
+            self._corr[start] = 0.0
         act_now = (self._count % self.decimation) == 0
         base = None
         if self.baseline is not None:
             base, _ = self.baseline.predict(obs, episode_start=start)
         if act_now.any():
             aobs = augment_obs(obs, base) if (base is not None and self.residual.get("obs_baseline_action")) else obs  # type: ignore[union-attr]
+            if self._corr is not None:
+                aobs = augment_obs(aobs, self._corr)
             if self.frame_stack > 1:
                 d = aobs.shape[1]
                 if self._stack is None or self._stack.shape != (n, d * self.frame_stack):
@@ -272,7 +327,11 @@ class LearnedPolicy:
             self._held[act_now] = a[act_now]
         self._count += 1
         if base is not None:
-            action = combine(base, self._held, float(self.residual.get("scale", 0.2)))  # type: ignore[union-attr]
+            agent = self._held
+            if self._corr is not None:
+                self._corr = smooth_correction(self._corr, self._held, self._beta)
+                agent = self._corr
+            action = combine(base, agent, float(self.residual.get("scale", 0.2)))  # type: ignore[union-attr]
         else:
             action = np.clip(self._held, -1.0, 1.0).astype(np.float32)
         return (action[0] if single else action.copy()), state

@@ -79,7 +79,8 @@ DEFAULTS: dict[str, Any] = {
     "normalize": {"obs": False, "reward": False, "clip_obs": 10.0, "clip_reward": 10.0},
     "residual": {"enabled": False, "baseline": "smc_qft", "scale": 0.2, "baseline_kwargs": {},
                  "obs_baseline_action": False,   # append the baseline's action to the agent's obs
-                 "hp_penalty": 0.0, "hp_cutoff_hz": 20.0},  # training shaping: -w·HP(applied action)²
+                 "hp_penalty": 0.0, "hp_cutoff_hz": 20.0,   # training shaping: -w·HP(applied action)²
+                 "lowpass_hz": 0.0},  # > 0: the correction smoothed inside the policy (first-order low-pass, Hz)
     "zero_init": False,              # zero the actor's last (action-mean) layer: a residual agent starts at its baseline
     "policy": "MlpPolicy",
     "policy_kwargs": {},             # activation_fn given by name: relu, tanh, elu, leaky_relu
@@ -186,7 +187,7 @@ def build_vec_env(env_id: str, cfg: Mapping[str, Any], num_envs: int, seed: int,
                               obs_baseline_action=bool(res.get("obs_baseline_action", False)),
                               hp_penalty=float(res.get("hp_penalty", 0.0) or 0.0),
                               hp_cutoff_hz=float(res.get("hp_cutoff_hz", 20.0)),
-                              dt=dt)
+                              dt=dt, lowpass_hz=float(res.get("lowpass_hz", 0.0) or 0.0))
     if cfg["decimation"] > 1:
         venv = DecimationVecEnv(venv, cfg["decimation"])
     if int(cfg.get("frame_stack", 1)) > 1:
