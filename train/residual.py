@@ -152,7 +152,7 @@ class ResidualVecEnv(VecEnvWrapper):
         return augment_obs(obs, corr) if corr is not None else obs
 
     def _observe(self, obs: np.ndarray, start: np.ndarray) -> np.ndarray:
-        """Run the baseline on the new raw observation; the agent's observation (+ base action)."""
+        """Run the baseline on the new raw observation; the agent's observation (:meth:`_agent_obs`)."""
         base, _ = self.baseline.predict(obs, episode_start=start)
         self._base = np.asarray(base, dtype=np.float32).reshape(self.num_envs, 1)
         return self._agent_obs(obs, self._base, self._corr)
