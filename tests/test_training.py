@@ -378,6 +378,8 @@ def test_lowpass_correction_is_a_first_order_lag_and_restarts_each_episode():
             np.testing.assert_allclose(obs[:, -1], c, rtol=1e-6)
     with pytest.raises(ValueError, match="lowpass_hz"):
         ResidualVecEnv(make_sb3_vec_env("TruckSeat", num_envs=1, seed=0), lowpass_hz=-1.0)
+    with pytest.raises(ValueError, match="lowpass_hz.*'fast'"):
+        training.build_vec_env("TruckSeat", training.merge_config(cfg, {"residual": {"lowpass_hz": "fast"}}), 1, 0, {})
 
 
 @pytest.mark.parametrize("k,lowpass_hz", [(4, 0.0), (1, 20.0)])

@@ -187,7 +187,7 @@ def build_vec_env(env_id: str, cfg: Mapping[str, Any], num_envs: int, seed: int,
                               obs_baseline_action=bool(res.get("obs_baseline_action", False)),
                               hp_penalty=float(res.get("hp_penalty", 0.0) or 0.0),
                               hp_cutoff_hz=float(res.get("hp_cutoff_hz", 20.0)),
-                              dt=dt, lowpass_hz=float(res.get("lowpass_hz", 0.0) or 0.0))
+                              dt=dt, lowpass_hz=res.get("lowpass_hz", 0.0) or 0.0)  # checked (and named) there
     if cfg["decimation"] > 1:
         venv = DecimationVecEnv(venv, cfg["decimation"])
     if int(cfg.get("frame_stack", 1)) > 1:
