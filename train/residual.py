@@ -47,7 +47,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 import baselines
 
 __all__ = ["ResidualVecEnv", "DecimationVecEnv", "LearnedPolicy", "combine", "augment_obs", "nominal_params_of",
-           "zero_init_policy", "stack_frames", "smooth_correction", "highpass_coef", "lowpass_coef"]
+           "zero_init_policy", "stack_frames", "agent_obs", "smooth_correction", "highpass_coef", "lowpass_coef"]
 
 
 def combine(base_action: np.ndarray, agent_action: np.ndarray, scale: float) -> np.ndarray:
@@ -61,6 +61,14 @@ def augment_obs(obs: np.ndarray, base_action: np.ndarray) -> np.ndarray:
     """``obs`` (N, d) with the baseline action appended as a last column (N, d + 1), float32."""
     obs = np.asarray(obs, dtype=np.float32)
     return np.concatenate([obs, np.asarray(base_action, dtype=np.float32).reshape(obs.shape[0], 1)], axis=1)
+
+
+def agent_obs(obs: np.ndarray, base_action: np.ndarray | None, corr: np.ndarray | None) -> np.ndarray:
+    """The residual agent's observation: ``obs``, then the baseline's action (if given), then the
+    smoothed correction (if given) as last columns — the one layout training and deployment share."""
+    if base_action is not None:
+        obs = augment_obs(obs, base_action)
+    return augment_obs(obs, corr) if corr is not None else obs
 
 
 def smooth_correction(corr: np.ndarray, agent_action: np.ndarray, beta: float) -> np.ndarray:
@@ -145,17 +153,11 @@ class ResidualVecEnv(VecEnvWrapper):
         self.last_baseline_action: np.ndarray | None = None
         self.last_action: np.ndarray | None = None
 
-    def _agent_obs(self, obs: np.ndarray, base: np.ndarray, corr: np.ndarray | None) -> np.ndarray:
-        """The agent's observation: ``obs`` (+ the base action) (+ the smoothed correction)."""
-        if self.obs_baseline_action:
-            obs = augment_obs(obs, base)
-        return augment_obs(obs, corr) if corr is not None else obs
-
     def _observe(self, obs: np.ndarray, start: np.ndarray) -> np.ndarray:
-        """Run the baseline on the new raw observation; the agent's observation (:meth:`_agent_obs`)."""
+        """Run the baseline on the new raw observation; the agent's observation (:func:`agent_obs`)."""
         base, _ = self.baseline.predict(obs, episode_start=start)
         self._base = np.asarray(base, dtype=np.float32).reshape(self.num_envs, 1)
-        return self._agent_obs(obs, self._base, self._corr)
+        return agent_obs(obs, self._base if self.obs_baseline_action else None, self._corr)
 
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
@@ -195,8 +197,8 @@ class ResidualVecEnv(VecEnvWrapper):
             for i in np.flatnonzero(done_mask):
                 if "terminal_observation" in infos[i]:
                     corr = None if self._corr is None else self._corr[i:i + 1]
-                    infos[i]["terminal_observation"] = self._agent_obs(
-                        infos[i]["terminal_observation"][None], self._base[i:i + 1], corr)[0]
+                    base = self._base[i:i + 1] if self.obs_baseline_action else None
+                    infos[i]["terminal_observation"] = agent_obs(infos[i]["terminal_observation"][None], base, corr)[0]
         if self._corr is not None:
             self._corr[done_mask] = 0.0  # a new episode starts at rest
         return self._observe(obs, done_mask.copy()), rew, done, infos
@@ -309,9 +311,8 @@ class LearnedPolicy:
         if self.baseline is not None:
             base, _ = self.baseline.predict(obs, episode_start=start)
         if act_now.any():
-            aobs = augment_obs(obs, base) if (base is not None and self.residual.get("obs_baseline_action")) else obs  # type: ignore[union-attr]
-            if self._corr is not None:
-                aobs = augment_obs(aobs, self._corr)
+            shown = base if (base is not None and self.residual.get("obs_baseline_action")) else None  # type: ignore[union-attr]
+            aobs = agent_obs(obs, shown, self._corr)
             if self.frame_stack > 1:
                 d = aobs.shape[1]
                 if self._stack is None or self._stack.shape != (n, d * self.frame_stack):
