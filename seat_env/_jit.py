@@ -7,12 +7,13 @@ import os
 import time
 import types
 
-from numba import njit
+from numba import njit, typeof
 from numba.core import sigutils
 from numba.core.registry import CPUDispatcher  # the dispatcher class ``njit`` builds
 
 __all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_ONE_CORE", "COMPILE_SECONDS_VECTOR_TRUCK", "kernel",
-           "serial_and_parallel", "rebound_copies", "is_cold", "announce_compile", "expect_from_helper"]
+           "serial_and_parallel", "rebound_copies", "is_cold", "announce_compile", "expect_from_helper",
+           "entry_point"]
 
 logger = logging.getLogger("seat_env")
 
@@ -165,6 +166,18 @@ def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, 
     scope.update(out)
     scope.update(overrides or {})
     return out
+
+
+def entry_point(dispatcher, args: tuple):
+    """The compiled CPython entry of ``dispatcher``'s specialisation for the numba types of
+    ``args`` (compiled, or loaded from numba's cache, now if it is not yet).
+
+    Calling it skips the dispatcher's matching of each argument's type to its specialisations
+    (about 0.3 µs a call for nine arrays). The entry unboxes every argument as the type it was
+    compiled for without checking it, so it may only be called with arguments of exactly those
+    types: the single env binds its arrays once and calls it with those.
+    """
+    return dispatcher.compile(tuple(typeof(a) for a in args))
 
 
 def is_cold(dispatcher) -> bool:

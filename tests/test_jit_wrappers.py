@@ -96,3 +96,30 @@ def test_a_caller_of_compiled_only_helpers_is_cached_and_reloaded(tmp_path):
     expected = sum(2.0 * k + 1.0 for k in range(4))
     assert run() == (expected, 0, 1)  # compiled, and saved to the cache
     assert run() == (expected, 1, 0)  # a fresh process loads it
+
+
+@pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeatRoad-v0", "SeatEnv/TruckSeatRandom-v1"])
+def test_the_single_env_steps_through_its_one_specialisation_s_entry(env_id):
+    """``step_one`` calls the compiled entry of the very specialisation the dispatcher would pick
+    for the env's arrays (``_jit.entry_point``), and steps bit-identically to the dispatcher's
+    call (``step_arrays``, through ``env_step``) on a copy."""
+    import copy
+
+    import gymnasium as gym
+    import numpy as np
+    from numba import typeof
+
+    env = gym.make(env_id).unwrapped
+    env.reset(seed=5)
+    twin = copy.deepcopy(env)
+    for k in range(40):
+        a = np.array([np.sin(0.3 * k) * 1.2], np.float32)  # some steps clipped
+        v, clipped = env.sim.step_one(a)
+        info, c = twin.sim.step_arrays(a)
+        assert v == info[:, 0].tolist() and clipped == bool(c[0])
+        assert np.array_equal(env.sim.last_obs, twin.sim.last_obs)
+    sim = env.sim
+    key = tuple(typeof(x) for x in sim._args_one)
+    assert sim._step_one.signatures == [key]  # one specialisation, the one of the bound arrays
+    assert sim._step_entry is sim._step_one.overloads[key].entry_point
+    assert copy.deepcopy(env).sim._step_entry is None  # a copy finds its own at its first step

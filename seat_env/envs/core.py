@@ -23,7 +23,7 @@ from ..metrics.weighting import butter_highpass_sos, weighting_sos
 from ..params import RANDOMIZATION, ModelParams, pack_seat_only, pack_truck, randomization_bounds, sample_params
 from ..road import make_excitation, make_reference
 from .._jit import (COMPILE_SECONDS, COMPILE_SECONDS_ONE_CORE, COMPILE_SECONDS_VECTOR_TRUCK, PARALLEL_MIN_N,
-                    announce_compile)
+                    announce_compile, entry_point)
 from ._compile_helper import start as start_compile_helper
 from ._shell import EXC_EXTERNAL, MAX_COST, RESET_KERNELS, env_step, is_literal_sweep, step_kernel
 from .schema import (C_TABLES, CONSTS, INFO_ALIASES, INFO_KEYS, INFO_ROWS, NOISE_CHANNELS, W_FIXED, index,
@@ -76,7 +76,7 @@ class SeatSimulation(ViewOwner):
 
     _VIEWS = ("t", "steps", "prev_action", "floor_accel", "_noise_pos", "state", "knots", "_knots_end", "out",
               "_comfort_state", "_chatter_state", "delay", "_E", "_Z", "_info_one", "obs_one", "_args_one",
-              "_step_one")
+              "_step_one", "_step_entry")
 
     def __init__(self, config: TaskConfig, n_envs: int = 1):
         if isinstance(n_envs, (bool, np.bool_)) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
@@ -207,6 +207,7 @@ class SeatSimulation(ViewOwner):
             self._step_one = step_kernel(self.config.model, 1, is_literal_sweep(self.C))
             self._args_one = (self.W, self.params, self.C, self._action_one, self.last_obs, self._info,
                               self._noise, self._E, self._Z)
+            self._step_entry = None  # _step_one's compiled entry for these arrays, found at the first step
 
     # ------------------------------------------------------------------ seeding and reset
     def seed_env(self, i: int, seed: int | None) -> None:
@@ -292,26 +293,29 @@ class SeatSimulation(ViewOwner):
     def step_one(self, action) -> tuple[list[float], bool]:
         """:meth:`step_arrays` of a single env (N = 1): ``(info row values as floats, clipped)``.
 
-        The lean path of :class:`SeatEnv`: a ``(1,)`` ndarray action is checked without numpy
-        conversions (the same checks and clipping as :meth:`validate_actions`).
+        The lean path of :class:`SeatEnv`: a ``(1,)`` float ndarray action is checked without
+        numpy conversions (the same checks and clipping as :meth:`validate_actions`), and the
+        compiled step is called through its entry for the env's own arrays
+        (:func:`seat_env._jit.entry_point`).
         """
         if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
-            v = float(action[0])
-            if math.isfinite(v):
-                a = self._action_one
-                a[0] = min(max(v, -1.0), 1.0)
-                clipped = abs(v) > 1.0
+            v = action.item()
+            if -1.0 <= v <= 1.0:  # NaN fails both comparisons
+                clipped = False
+            elif math.isfinite(v):
+                v, clipped = (1.0 if v > 0.0 else -1.0), True
             else:
-                a, clipped = self.validate_actions(action)  # raises, naming the value
+                self.validate_actions(action)  # raises, naming the value
         else:
             a, c = self.validate_actions(action)
-            clipped = bool(c[0])
+            v, clipped = a[0], bool(c[0])
+        self._action_one[0] = v
         if self._external_excitation:
             self._sample_external()
-        if a is self._action_one:
-            self._step_one(*self._args_one)  # the arrays of a single env, bound once
-        else:
-            env_step(self.W, self.params, self.C, a, self.last_obs, self._info, self._noise, self._E, self._Z)
+        step = self._step_entry
+        if step is None:
+            step = self._step_entry = entry_point(self._step_one, self._args_one)
+        step(*self._args_one)
         if self._noise_std is not None and self._noise_pos[0] >= self._noise_chunk:
             self._refill_noise(0)
         return self._info_one.tolist(), clipped
