@@ -145,3 +145,21 @@ def test_sample_into_equals_sample(name, kwargs):
         assert np.all(out[:, 0] == 0.0)  # flat road before the start
         with pytest.raises(ValueError, match="duration"):
             exc.sample_into(np.array([0.0, 0.0, 2.5]), out)
+
+
+@pytest.mark.parametrize("name, kwargs", [("iso8608", {"road_class": "C", "speed": 20.0, "duration": 2.0}),
+                                          ("bump", {"tracks": "left"}), ("road_sweep", {}), ("sprung_sweep", {})])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_non_finite_time_is_refused_and_nothing_is_written(name, kwargs, bad):
+    """``sample`` and the per-step ``sample_into`` (whose compiled code makes the check for the
+    bump and the ISO road) both refuse a non-finite time by name, and ``out`` is left as it was."""
+    exc = make_excitation(name, n_envs=3, **kwargs)
+    for i in range(3):
+        exc.resample(i, np.random.default_rng(i))
+    t = np.array([0.1, bad, 0.3])
+    with pytest.raises(ValueError, match="t must be finite"):
+        exc.sample(t)
+    out = np.full((2 * exc.n_tracks, 3), 7.0)
+    with pytest.raises(ValueError, match="t must be finite"):
+        exc.sample_into(t, out)
+    assert np.all(out == 7.0)

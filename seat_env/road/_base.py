@@ -39,15 +39,20 @@ def check_n_envs(value: Any) -> int:
     return int(value)
 
 
-def as_time(t: Any) -> np.ndarray:
-    """Return ``t`` as a 1-D float64 array (a scalar becomes shape (1,)); raise on bad shape/values."""
+def as_time(t: Any, *, checked: bool = True) -> np.ndarray:
+    """Return ``t`` as a 1-D float64 array (a scalar becomes shape (1,)); raise on bad shape/values.
+
+    ``checked=False`` leaves the finiteness check to the caller's compiled code, which tests
+    each time as it reads it (the excitations' per-period :meth:`Excitation.sample_into`), so
+    the environments' own time arrays are not scanned twice every control period.
+    """
     if type(t) is np.ndarray and t.ndim == 1 and t.dtype == np.float64:
         arr = t  # the environments' own time arrays: no conversion
     else:
         arr = np.atleast_1d(np.asarray(t, dtype=np.float64))
         if arr.ndim != 1:
             raise ValueError(f"t must have shape (N,), got shape {arr.shape}")
-    if not np.isfinite(arr).all():
+    if checked and not np.isfinite(arr).all():
         raise ValueError("t must be finite")
     return arr
 

@@ -16,7 +16,13 @@ _TRACKS = ("both", "left", "right")
 
 @kernel(python=True)
 def _bump_knots(t, height, length, speed, t_start, mask_left, mask_right, out):
-    """Rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` at times ``t`` (N,) (see :class:`Bump`)."""
+    """Rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` at times ``t`` (N,) (see :class:`Bump`).
+
+    Returns False (and writes nothing) if some ``t`` is not finite.
+    """
+    for j in range(t.shape[0]):
+        if not math.isfinite(t[j]):
+            return False
     k = 2.0 * np.pi / length
     half = 0.5 * height
     for j in range(t.shape[0]):
@@ -28,6 +34,7 @@ def _bump_knots(t, height, length, speed, t_start, mask_left, mask_right, out):
         out[1, j] = mask_right * z
         out[2, j] = mask_left * z_dot
         out[3, j] = mask_right * z_dot
+    return True
 
 
 class Bump(Excitation):
@@ -69,8 +76,7 @@ class Bump(Excitation):
         if tracks not in _TRACKS:
             raise ValueError(f"tracks must be one of {_TRACKS}, got {tracks!r}")
         self.tracks = tracks
-        self._mask = np.array([[tracks in ("both", "left")], [tracks in ("both", "right")]],
-                              dtype=np.float64)
+        self._mask = (float(tracks in ("both", "left")), float(tracks in ("both", "right")))  # left, right
 
     @property
     def duration(self) -> float:
@@ -86,11 +92,12 @@ class Bump(Excitation):
 
     def sample_into(self, t: np.ndarray, out: np.ndarray) -> None:
         """:meth:`sample` written into the rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` (4, N)."""
-        self._knots(as_time(t), out)
+        self._knots(as_time(t, checked=False), out)  # _bump_knots refuses a non-finite time
 
     def _knots(self, t: np.ndarray, out: np.ndarray) -> None:
-        _bump_knots(t, self.height, self.length, self.speed, self.t_start,
-                    float(self._mask[0, 0]), float(self._mask[1, 0]), out)
+        if not _bump_knots(t, self.height, self.length, self.speed, self.t_start,
+                           self._mask[0], self._mask[1], out):
+            as_time(t)  # raises: a time is not finite
 
     def __repr__(self) -> str:
         return (f"Bump(height={self.height!r}, length={self.length!r}, speed={self.speed!r}, "

@@ -130,11 +130,12 @@ def _catmull_rom(flat, offsets, x, dx, n_cells):
 def _road_knots(flat, offsets, t, speed, dx, n_cells, t_max, out):
     """Rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` at times ``t`` (N,): the profile at ``x = speed·t``.
 
-    Flat road (zeros) for ``t < 0``. Returns False (and writes nothing) if some ``t > t_max``.
+    Flat road (zeros) for ``t < 0``. Returns False (and writes nothing) if some ``t`` is not
+    finite or ``t > t_max``.
     """
     n = t.shape[0]
     for j in range(n):
-        if t[j] > t_max:
+        if not (-np.inf < t[j] <= t_max):  # NaN fails both comparisons
             return False
     x = np.empty(n)
     for j in range(n):
@@ -341,7 +342,7 @@ class ISO8608Road(ViewOwner, Excitation):
 
     def sample_into(self, t: np.ndarray, out: np.ndarray) -> None:
         """:meth:`sample` written into the rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` (4, n_envs)."""
-        t = as_time(t)
+        t = as_time(t, checked=False)  # _road_knots refuses a non-finite time
         if t.shape != (self.n_envs,):
             raise ValueError(f"t must have shape (n_envs,) = ({self.n_envs},), got {t.shape}")
         if not self._all_ready:
@@ -351,6 +352,7 @@ class ISO8608Road(ViewOwner, Excitation):
     def _knots(self, t: np.ndarray, out: np.ndarray) -> None:
         if not _road_knots(self._flat, self._offsets, t, self.speed, self.dx, self._n_cells,
                            self.duration * (1.0 + 1e-12), out):
+            as_time(t)  # raises if a time is not finite
             raise ValueError(f"t must be <= duration = {self.duration} s, got max {t.max()}")
 
     def evaluate(self, index: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
