@@ -5,7 +5,7 @@ CartPole: push right), resetting when an episode ends. Anchors measured in the s
 
 * single env: ``gym.make("SeatEnv/TruckSeat-v0")`` / ``PaperSeat-v0`` vs ``gym.make("CartPole-v1")``;
 * batched: ``gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=N)`` vs
-  ``gym.make_vec("CartPole-v1", num_envs=N, vectorization_mode="vector_entry_point")``, N = 64, 4096
+  ``gym.make_vec("CartPole-v1", num_envs=N, vectorization_mode="vector_entry_point")``, N = 8, 64, 4096
   (both autoreset themselves).
 
 Every figure is the best of a few repeats after a warm-up (numba compiles on first call).
@@ -56,6 +56,9 @@ def vector_stepper(env_id: str, n: int, action, **kw):
     return step, env
 
 
+#: Batch sizes of the vector rows: a typical on-policy learner's (8), a mid-size batch and the
+#: size of the vector floor.
+VECTOR_NS = (8, 64, 4096)
 #: Single envs measured: the two of the goals, then the road tasks (their excitation is sampled
 #: by a separate compiled call each step, not inside the fused step).
 SINGLE_IDS = ("SeatEnv/TruckSeat-v0", "SeatEnv/PaperSeat-v0", "SeatEnv/TruckSeatRoad-v0", "SeatEnv/TruckSeatBump-v0")
@@ -80,7 +83,7 @@ def main() -> None:
         for _ in range(20):
             fn()
         env.close()
-    for n in (64, 4096):
+    for n in VECTOR_NS:
         fn, env = vector_stepper("SeatEnv/TruckSeat-v0", n, seat_action)
         for _ in range(5):
             fn()
@@ -103,7 +106,7 @@ def main() -> None:
         env.close()
     cart_note = f"CartPole, action {cart_action}: mean episode {cart_ep:.1f} steps (reset included)"
 
-    for n in (64, 4096):
+    for n in VECTOR_NS:
         fn, env = vector_stepper("CartPole-v1", n, cart_action, vectorization_mode="vector_entry_point")
         cart_rate = best_rate(fn, 20, repeats, target)
         env.close()

@@ -102,7 +102,7 @@ def test_a_caller_of_compiled_only_helpers_is_cached_and_reloaded(tmp_path):
 def test_the_single_env_steps_through_its_one_specialisation_s_entry(env_id):
     """``step_one`` calls the compiled entry of the very specialisation the dispatcher would pick
     for the env's arrays (``_jit.entry_point``), and steps bit-identically to the dispatcher's
-    call (``step_arrays``, through ``env_step``) on a copy."""
+    call (``step_arrays``) on a copy."""
     import copy
 
     import gymnasium as gym
@@ -120,6 +120,6 @@ def test_the_single_env_steps_through_its_one_specialisation_s_entry(env_id):
         assert np.array_equal(env.sim.last_obs, twin.sim.last_obs)
     sim = env.sim
     key = tuple(typeof(x) for x in sim._args_one)
-    assert sim._step_one.signatures == [key]  # one specialisation, the one of the bound arrays
-    assert sim._step_entry is sim._step_one.overloads[key].entry_point
+    assert sim._step_kernel.signatures == [key]  # one specialisation, the one of the bound arrays
+    assert sim._step_entry is sim._step_kernel.overloads[key].entry_point
     assert copy.deepcopy(env).sim._step_entry is None  # a copy finds its own at its first step

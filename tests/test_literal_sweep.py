@@ -130,9 +130,9 @@ def test_single_env_compiles_the_literal_path_only_under_the_literal_sweep(mode)
     from seat_env.envs._shell import SEAT_ONLY_STEP_INTERPOLATED, SMALL_TRUCK_STEPS, STEP_KERNELS
 
     truck = gym.make("SeatEnv/TruckSeat-v0", excitation_kwargs={"mode": mode})
-    assert truck.unwrapped.sim._step_one is SMALL_TRUCK_STEPS[mode == "literal"]
+    assert truck.unwrapped.sim._step_kernel is SMALL_TRUCK_STEPS[mode == "literal"]
     paper = gym.make("SeatEnv/PaperSeat-v0", excitation_kwargs={"mode": mode})
-    assert paper.unwrapped.sim._step_one is (STEP_KERNELS["seat_only"][0] if mode == "literal"
+    assert paper.unwrapped.sim._step_kernel is (STEP_KERNELS["seat_only"][0] if mode == "literal"
                                              else SEAT_ONLY_STEP_INTERPOLATED)
     # the copies for the other excitations read the path's switch as a compile-time False
     for full, interpolated in ((step_block_one, step_block_one_interpolated),

@@ -86,7 +86,12 @@ def test_allocations_follow_the_schema(env_id, kw):
     env.reset(seed=0)
     info = env.step(np.zeros(1, np.float32))[4]
     assert set(info) == set(schema.INFO_KEYS) | set(schema.BOOL_KEYS)
+    assert list(info) == list(schema.STEP_KEYS) and len(set(schema.STEP_KEYS)) == len(schema.STEP_KEYS)
     assert list(info)[:17] == list(schema.INFO_KEYS[:17])
+    venv = gym.make_vec(env.spec.id, num_envs=2)
+    venv.reset(seed=0)
+    vinfo = venv.step(np.zeros((2, 1), np.float32))[4]
+    assert list(vinfo) == list(schema.STEP_KEYS) + [f"_{k}" for k in schema.STEP_KEYS]
 
 
 # ---------------------------------------------------------------------------- adding one row

@@ -191,3 +191,25 @@ def test_fuzz_actions_give_clean_errors_and_never_corrupt_the_state():
             assert np.all(np.isfinite(obs)) and math.isfinite(r) and np.all(np.isfinite(env.sim.state))
             if term or trunc:
                 env.reset()
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_vector_actions_out_of_range_are_clipped_and_non_finite_refused(dtype):
+    import copy
+
+    env = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=4)
+    env.reset(seed=2)
+    twin = copy.deepcopy(env)
+    big = np.array([[0.2], [5.0], [-7.0], [1.0]], dtype)
+    obs, r, _, _, info = env.step(big)
+    obs2, r2, _, _, info2 = twin.step(np.array([[0.2], [1.0], [-1.0], [1.0]], dtype))
+    assert info["action_clipped"].tolist() == [False, True, True, False]
+    assert not info2["action_clipped"].any()
+    assert np.array_equal(obs, obs2) and np.array_equal(r, r2)
+    assert np.array_equal(big, np.array([[0.2], [5.0], [-7.0], [1.0]], dtype))  # the caller's array is not written
+    for bad in (np.nan, np.inf, -np.inf):
+        w = env.unwrapped.sim.W.copy()
+        a = np.array([[0.2], [bad], [0.0], [0.5]], dtype)  # nothing else out of range
+        with pytest.raises(ValueError, match=r"action must be finite.*env\(s\) \[1\]"):
+            env.step(a)
+        np.testing.assert_array_equal(env.unwrapped.sim.W, w)

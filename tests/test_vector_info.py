@@ -95,9 +95,31 @@ def test_step_info_holds_everything_sync_has(mode):
             if not k.startswith("_"):
                 assert f"_{k}" in vi and len(vi[f"_{k}"]) == N, k
                 assert isinstance(v, dict) or len(v) == N, k
+        # the entries are rows of one array per step: each still owns its memory, so writing one
+        # in place (as the autoreset does) changes no other
+        arrays = [v for v in vi.values() if isinstance(v, np.ndarray) and v.dtype != object]
+        assert len(arrays) >= 46
+        for j, x in enumerate(arrays):
+            for y in arrays[j + 1:]:
+                assert not np.shares_memory(x, y)
         seen_final |= "final_info" in vi
         seen_reset |= "true_params" in vi
     assert seen_reset and seen_final == (mode == "same_step")
+
+
+@pytest.mark.parametrize("n", [1, 3])
+def test_step_info_is_not_overwritten_by_the_next_step(n):
+    """A step's info arrays stay as they were when later steps run (for N = 1 the step reuses
+    its buffers, so the vector env hands out copies)."""
+    env = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=n)
+    env.reset(seed=1)
+    a = np.full((n, 1), 0.3, np.float32)
+    _, r, _, _, info = env.step(a)
+    kept = {k: v.copy() for k, v in info.items()}
+    r_kept = r.copy()
+    for _ in range(3):
+        env.step(-a)
+    assert all(np.array_equal(info[k], kept[k]) for k in kept) and np.array_equal(r, r_kept)
 
 
 def test_dict_info_to_list_and_episode_statistics():

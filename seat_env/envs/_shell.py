@@ -45,7 +45,7 @@ from ..road.sweep import sweep_frequency_scalar, sweep_knot, sweep_phase_rate
 from .schema import CONSTS, INFO_ROWS, W_FIXED, index
 
 __all__ = ["INFO_ROWS", "W_FIXED", "CONSTS", "BLOCK", "MAX_COST", "STEP_KERNELS", "RESET_KERNELS", "step_kernel",
-           "is_literal_sweep", "env_step", "env_reset", "END_BLOCK_CALLS"]
+           "is_literal_sweep", "env_reset", "END_BLOCK_CALLS"]
 
 # Index constants, by name from the declared layouts (seat_env.envs.schema).
 _R = index(INFO_ROWS)
@@ -507,12 +507,6 @@ def step_kernel(model: str, n_envs: int, literal_sweep: bool):
     if model == "seat_only" and n_envs < PARALLEL_MIN_N and not literal_sweep:
         return SEAT_ONLY_STEP_INTERPOLATED
     return STEP_KERNELS[model][1 if n_envs >= PARALLEL_MIN_N else 0]
-
-
-def env_step(W, P, C, action, obs, info, noise, E, Z):
-    """One control step of all envs (arrays as in the module docstring), in place."""
-    step_kernel("truck" if C[C_TRUCK] != 0.0 else "seat_only", W.shape[1], is_literal_sweep(C))(
-        W, P, C, action, obs, info, noise, E, Z)
 
 
 @kernel(inline="always", error_model="numpy")  # called once in each reset kernel

@@ -25,7 +25,7 @@ from ..road import make_excitation, make_reference
 from .._jit import (COMPILE_SECONDS, COMPILE_SECONDS_ONE_CORE, COMPILE_SECONDS_VECTOR_TRUCK, PARALLEL_MIN_N,
                     announce_compile, entry_point)
 from ._compile_helper import start as start_compile_helper
-from ._shell import EXC_EXTERNAL, MAX_COST, RESET_KERNELS, env_step, is_literal_sweep, step_kernel
+from ._shell import EXC_EXTERNAL, MAX_COST, RESET_KERNELS, is_literal_sweep, step_kernel
 from .schema import (C_TABLES, CONSTS, INFO_ALIASES, INFO_KEYS, INFO_ROWS, NOISE_CHANNELS, W_FIXED, index,
                      noise_std, observations_for, scale_of, source_of, w_layout)
 from .config import TaskConfig
@@ -76,7 +76,7 @@ class SeatSimulation(ViewOwner):
 
     _VIEWS = ("t", "steps", "prev_action", "floor_accel", "_noise_pos", "state", "knots", "_knots_end", "out",
               "_comfort_state", "_chatter_state", "delay", "_E", "_Z", "_info_one", "obs_one", "_args_one",
-              "_step_one", "_step_entry")
+              "_step_kernel", "_step_entry")
 
     def __init__(self, config: TaskConfig, n_envs: int = 1):
         if isinstance(n_envs, (bool, np.bool_)) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
@@ -120,7 +120,7 @@ class SeatSimulation(ViewOwner):
         self._rng_noise: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
         self._build_layout()
         vector_truck = config.model == "truck" and n >= SMALL_BATCH  # the IR-inlined kernel: slower to compile
-        step = step_kernel(config.model, n, is_literal_sweep(self.C))
+        step = self._step_kernel
         # the vector truck's minute is its physics kernel, which a helper would not shorten
         helper = start_compile_helper(config.model, step) if n < PARALLEL_MIN_N and not vector_truck else None
         announce_compile(step, RESET_KERNELS[config.model],
@@ -201,13 +201,13 @@ class SeatSimulation(ViewOwner):
         self._comfort_state, self._chatter_state, self.delay = block["comfort"], block["chatter"], block["delay"]
         spec = self.metrics.kernel_spec(stroke=True, hydraulics=self.truck, tires=self.truck)
         self._E, self._Z = spec["E"], spec["Z"]
+        self._step_kernel = step_kernel(self.config.model, self.n, is_literal_sweep(self.C))
         if self.n == 1:  # the lean single-env path (step_one): views and arguments made once
             self._info_one = self._info.reshape(-1)
             self.obs_one = self.last_obs.reshape(-1)
-            self._step_one = step_kernel(self.config.model, 1, is_literal_sweep(self.C))
             self._args_one = (self.W, self.params, self.C, self._action_one, self.last_obs, self._info,
                               self._noise, self._E, self._Z)
-            self._step_entry = None  # _step_one's compiled entry for these arrays, found at the first step
+            self._step_entry = None  # the step kernel's compiled entry for these arrays, found at the first step
 
     # ------------------------------------------------------------------ seeding and reset
     def seed_env(self, i: int, seed: int | None) -> None:
@@ -283,12 +283,13 @@ class SeatSimulation(ViewOwner):
         if a.shape not in ((self.n, 1), (self.n,)) or (a.ndim == 1 and self.n != a.shape[0]):
             raise ValueError(f"action must have shape {expected}, got {np.shape(actions)}")
         a = a.reshape(self.n)
-        if not np.all(np.isfinite(a)):
+        applied = np.minimum(np.maximum(a, -1.0), 1.0)  # a new array: the caller's is never written
+        clipped = applied != a  # NaN included (NaN != NaN); it is refused below
+        if np.count_nonzero(clipped) and not np.isfinite(a).all():  # count_nonzero: cheaper than .any()
             bad = np.flatnonzero(~np.isfinite(a))
             raise ValueError(f"action must be finite; got {a[bad].tolist()} in env(s) {bad.tolist()} "
                              "(the state is unchanged)")
-        clipped = np.abs(a) > 1.0
-        return np.clip(a, -1.0, 1.0), clipped
+        return applied, clipped
 
     def step_one(self, action) -> tuple[list[float], bool]:
         """:meth:`step_arrays` of a single env (N = 1): ``(info row values as floats, clipped)``.
@@ -314,7 +315,7 @@ class SeatSimulation(ViewOwner):
             self._sample_external()
         step = self._step_entry
         if step is None:
-            step = self._step_entry = entry_point(self._step_one, self._args_one)
+            step = self._step_entry = entry_point(self._step_kernel, self._args_one)
         step(*self._args_one)
         if self._noise_std is not None and self._noise_pos[0] >= self._noise_chunk:
             self._refill_noise(0)
@@ -341,26 +342,11 @@ class SeatSimulation(ViewOwner):
         else:
             info = np.empty((len(INFO_ROWS), self.n))
             obs = self.last_obs = np.empty((self.n, self.n_obs), dtype=np.float32)
-        env_step(self.W, self.params, self.C, a, obs, info, self._noise, self._E, self._Z)
+        self._step_kernel(self.W, self.params, self.C, a, obs, info, self._noise, self._E, self._Z)
         if self._noise_std is not None:
             for i in np.flatnonzero(self._noise_pos >= self._noise_chunk):
                 self._refill_noise(int(i))
         return info, clipped
-
-    def step(self, actions: np.ndarray):
-        """Advance every env one control period. Returns (reward, terminated, truncated, info arrays)."""
-        info, clipped = self.step_arrays(actions)
-        if self.n == 1:
-            info = info.copy()
-        r = {name: info[k] for k, name in enumerate(INFO_ROWS[:_ROW["reward"]])}
-        r["action_clipped"] = clipped
-        r["end_stop"] = info[_ROW["end_stop"]] != 0.0
-        r["nonphysical"] = info[_ROW["nonphysical"]] != 0.0
-        r["tire_lift_off"] = info[_ROW["tire_lift_off"]]
-        r["tire_force_ratio"] = info[_ROW["tire_force_ratio"]]
-        for alias, row in INFO_ALIASES.items():
-            r[alias] = info[_ROW[row]].copy()
-        return (info[_ROW["reward"]], info[_ROW["terminated"]] != 0.0, info[_ROW["truncated"]] != 0.0, r)
 
     def observe_reset(self, index: np.ndarray | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Observations ``(len(index), n_obs)`` and step-info entries of envs just reset.

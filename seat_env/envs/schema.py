@@ -22,7 +22,7 @@ from typing import Any, Callable
 from ..dynamics.seat_only import SEAT_ONLY_STATE_NAMES
 from ..dynamics.truck import N_TRUCK_OUT, TRUCK_STATE_NAMES
 
-__all__ = ["INFO_ROWS", "INFO_UNITS", "INFO_KEYS", "BOOL_KEYS", "W_FIXED", "W_BLOCKS", "CONSTS", "C_TABLES",
+__all__ = ["INFO_ROWS", "INFO_UNITS", "INFO_KEYS", "BOOL_KEYS", "STEP_KEYS", "W_FIXED", "W_BLOCKS", "CONSTS", "C_TABLES",
            "Observation", "OBSERVATIONS", "NOISE_CHANNELS", "ROAD_KNOT_NAMES", "index", "w_layout",
            "observations_for", "noise_std", "info_dict_builder"]
 
@@ -65,21 +65,36 @@ INFO_ALIASES = {"floor_position": "x_s"}
 INFO_KEYS = _INFO_FLOATS + tuple(INFO_ALIASES) + _INFO_TAIL
 #: Keys of every step's ``info`` dict that are bools (``action_clipped`` is the shell's, not a row).
 BOOL_KEYS = ("action_clipped",) + _INFO_FLAGS
+#: Keys of a step's ``info`` dict, in its order (what :func:`info_dict_builder` builds).
+STEP_KEYS = _INFO_FLOATS + ("action_clipped",) + _INFO_FLAGS + _INFO_TAIL + tuple(INFO_ALIASES)
 
 
-def info_dict_builder() -> Callable[[list, bool], dict[str, Any]]:
-    """``build(v, clipped)``: a step's ``info`` dict from the info row values ``v`` (a list).
+def info_dict_builder(vector: bool = False) -> Callable[..., dict[str, Any]]:
+    """A step's ``info`` dict from its info rows, generated from the declarations as one dict
+    display (the fastest way Python builds a dict), so the per-step cost stays that of a
+    hand-written literal.
 
-    Generated from the declarations as one dict display (the fastest way Python builds a dict),
-    so the single env's per-step cost stays that of a hand-written literal.
+    ``build(v, clipped)`` (the single env): ``v`` the info row values (a list), ``clipped`` a bool.
+    ``vector=True``: ``build(v, clipped, masks)`` in Gymnasium's vector layout, ``v`` the
+    ``(len(INFO_ROWS), N)`` info array of the step (its rows become the float entries, so it must
+    be a fresh array), ``clipped`` an (N,) bool array and ``masks`` a ``(len(STEP_KEYS), N)`` bool
+    array whose rows become the ``_key`` masks, in :data:`STEP_KEYS` order.
     """
     row = index(INFO_ROWS)
-    items = [f"{k!r}: v[{row[k]}]" for k in _INFO_FLOATS]
-    items.append("'action_clipped': clipped")
-    items += [f"{k!r}: v[{row[k]}] != 0.0" for k in _INFO_FLAGS]
-    items += [f"{k!r}: v[{row[k]}]" for k in _INFO_TAIL]
-    items += [f"{k!r}: v[{row[r]}]" for k, r in INFO_ALIASES.items()]
-    return eval(f"lambda v, clipped: {{{', '.join(items)}}}")  # noqa: S307 - built from the constants above
+
+    def value(k: str) -> str:
+        if k == "action_clipped":
+            return "clipped"
+        if k in INFO_ALIASES:  # an alias shares its row: its own array in the vector layout
+            return f"v[{row[INFO_ALIASES[k]]}]" + (".copy()" if vector else "")
+        return f"v[{row[k]}]" + (" != 0.0" if k in _INFO_FLAGS else "")
+
+    items = [f"{k!r}: {value(k)}" for k in STEP_KEYS]
+    args = "v, clipped"
+    if vector:
+        items += [f"'_{k}': masks[{j}]" for j, k in enumerate(STEP_KEYS)]
+        args += ", masks"
+    return eval(f"lambda {args}: {{{', '.join(items)}}}")  # noqa: S307 - built from the constants above
 
 
 # ---------------------------------------------------------------------- W rows

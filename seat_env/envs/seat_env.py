@@ -12,7 +12,7 @@ from .._views import IndependentCopy
 from .config import make_config
 from ._shell import R_ERR, R_F, R_REWARD, R_T, R_TERM, R_TRUNC
 from .core import OBS_BOUND, SeatSimulation
-from .schema import BOOL_KEYS, INFO_KEYS, info_dict_builder
+from .schema import INFO_KEYS, info_dict_builder
 
 __all__ = ["SeatEnv", "INFO_KEYS", "VIDEO_FPS"]
 
@@ -20,7 +20,6 @@ __all__ = ["SeatEnv", "INFO_KEYS", "VIDEO_FPS"]
 #: control periods of 1 ms).
 VIDEO_FPS = 25
 
-_BOOL_KEYS = BOOL_KEYS
 #: A step's ``info`` dict from the info row values (one dict display generated from the schema).
 _info_dict = info_dict_builder()
 

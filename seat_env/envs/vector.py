@@ -11,12 +11,15 @@ from gymnasium.vector.utils import batch_space
 
 from .._views import IndependentCopy
 from .config import make_config
+from ._shell import R_REWARD, R_TERM, R_TRUNC
 from .core import OBS_BOUND, SeatSimulation
-from .seat_env import _BOOL_KEYS, INFO_KEYS
+from .schema import BOOL_KEYS, INFO_KEYS, STEP_KEYS, info_dict_builder
 
 __all__ = ["SeatVectorEnv", "unbatch_info"]
 
-_STEP_KEYS = INFO_KEYS + _BOOL_KEYS
+#: A step's info dict in the vector layout, from the step's info array (one dict display
+#: generated from the schema).
+_step_info = info_dict_builder(vector=True)
 
 
 def _mask(idx: np.ndarray, n: int) -> np.ndarray:
@@ -179,29 +182,32 @@ class SeatVectorEnv(IndependentCopy, VectorEnv):
 
     def step(self, actions):
         sim = self.sim
-        reward, terminated, truncated, arrays = sim.step(actions)
-        # for N > 1 every array sim.step returns is fresh (allocated in that step): none is copied
-        obs = sim.last_obs if sim.n > 1 else sim.last_obs.copy()
-        info: dict[str, Any] = {k: arrays[k] for k in _STEP_KEYS}
-        every = np.ones(self.num_envs, dtype=bool)
-        for k in _STEP_KEYS:
-            info[f"_{k}"] = every.copy()
+        rows, clipped = sim.step_arrays(actions)
+        # for N > 1 the info and observation arrays are fresh (allocated in that step): the info
+        # entries are their rows; N = 1 reuses them from step to step
+        if sim.n > 1:
+            obs = sim.last_obs
+        else:
+            rows, obs = rows.copy(), sim.last_obs.copy()
+        info: dict[str, Any] = _step_info(rows, clipped, np.ones((len(STEP_KEYS), self.num_envs), dtype=bool))
+        reward, terminated, truncated = rows[R_REWARD], rows[R_TERM] != 0.0, rows[R_TRUNC] != 0.0
         done = terminated | truncated
         mode = self.metadata["autoreset_mode"]
-        if mode == AutoresetMode.NEXT_STEP and self._autoreset.any():
+        # np.count_nonzero, not .any(): a fraction of the cost on the small bool arrays of every step
+        if mode == AutoresetMode.NEXT_STEP and np.count_nonzero(self._autoreset):
             idx = np.flatnonzero(self._autoreset)
             sim.reset_envs(idx)
             obs[idx], first = sim.observe_reset(idx)
             for k in INFO_KEYS:
                 info[k][idx] = first[k]
-            for k in _BOOL_KEYS:
+            for k in BOOL_KEYS:
                 info[k][idx] = False
             reward[idx] = 0.0
             terminated[idx] = False
             truncated[idx] = False
             done[idx] = False
             self._add_reset_info(info, idx)
-        if done.any():
+        if np.count_nonzero(done):
             idx = np.flatnonzero(done)
             results = [sim.metrics.result(int(i)) for i in idx]
             keys = results[0].keys()
@@ -216,7 +222,7 @@ class SeatVectorEnv(IndependentCopy, VectorEnv):
                 for i in idx:
                     final_obs[i] = obs[i].copy()
                 final_info: dict[str, Any] = {}
-                for k in (*_STEP_KEYS, "episode_metrics"):
+                for k in (*STEP_KEYS, "episode_metrics"):
                     final_info[k] = info[k]
                     final_info[f"_{k}"] = done.copy()
                 info["final_obs"] = final_obs
