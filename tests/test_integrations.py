@@ -101,7 +101,10 @@ def test_zoo_hyperparameter_files_are_the_configs():
         shipped = (ROOT / "train" / "zoo" / f"{algo}.yml").read_text(encoding="utf-8")
         assert shipped == zoo.zoo_yaml(algo), f"train/zoo/{algo}.yml is stale: run python -m train.zoo"
         entries = yaml.safe_load(shipped)
-        assert set(entries) == set(seat_env.TASK_IDS)
+        # every registered id, so the official versions (-v1) find theirs too: each version its task's
+        assert set(entries) == set(seat_env.envs.REGISTERED_IDS)
+        for env_id, entry in entries.items():
+            assert entry == entries[env_id.rsplit("-v", 1)[0] + "-v0"], env_id
     with open(ROOT / "train" / "configs" / "ppo_truckseat.yaml", encoding="utf-8") as fh:
         cfg = yaml.safe_load(fh)
     ppo = yaml.safe_load((ROOT / "train" / "zoo" / "ppo.yml").read_text())["SeatEnv/TruckSeatRoad-v0"]
@@ -120,7 +123,7 @@ def _run(args, cwd, timeout=540):
 @pytest.mark.integration
 def test_rl_zoo_trains_with_the_shipped_file(tmp_path):
     pytest.importorskip("rl_zoo3")
-    out = _run([sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "SeatEnv/TruckSeat-v0",
+    out = _run([sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "SeatEnv/TruckSeat-v1",
                 "--gym-packages", "seat_env", "-conf", str(ROOT / "train" / "zoo" / "ppo.yml"),
                 "-n", "512", "--env-kwargs", "episode_duration:0.1", "--eval-freq", "-1", "-f", str(tmp_path),
                 "--hyperparams", "n_envs:2", "n_steps:128", "batch_size:64", "n_epochs:1", "--seed", "0"],
@@ -128,7 +131,7 @@ def test_rl_zoo_trains_with_the_shipped_file(tmp_path):
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert f"Loading hyperparameters from: {ROOT / 'train' / 'zoo' / 'ppo.yml'}" in out.stdout
     assert "'gamma': 0.98" in out.stdout and "'log_std_init': -1.0" in out.stdout
-    assert list(tmp_path.glob("ppo/SeatEnv-TruckSeat-v0_1/SeatEnv-TruckSeat-v0.zip"))
+    assert list(tmp_path.glob("ppo/SeatEnv-TruckSeat-v1_1/SeatEnv-TruckSeat-v1.zip"))
 
 
 @pytest.mark.integration

@@ -1,8 +1,8 @@
 """One parser for the ways a task is named: ``SeatEnv/TruckSeat-v0``, ``seat_env:SeatEnv/TruckSeat-v0``, ``TruckSeat``.
 
 >>> from seat_env.envs.ids import parse_env_id
->>> parse_env_id("TruckSeat")
-('SeatEnv/TruckSeat-v0', 'TruckSeat')
+>>> parse_env_id("TruckSeat")  # a bare name: the newest registered version
+('SeatEnv/TruckSeat-v1', 'TruckSeat')
 >>> parse_env_id("seat_env:SeatEnv/PaperSeat-v0")
 ('SeatEnv/PaperSeat-v0', 'PaperSeat')
 """
