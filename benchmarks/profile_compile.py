@@ -8,6 +8,7 @@ docs/integrations.md, "First use".
 
     python benchmarks/profile_compile.py                      # SeatEnv/TruckSeat-v0
     python benchmarks/profile_compile.py SeatEnv/PaperSeat-v0
+    python benchmarks/profile_compile.py SeatEnv/TruckSeat-v1 --num-envs 8   # gym.make_vec's
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ t0 = time.perf_counter()
 import gymnasium as gym
 import seat_env  # noqa: F401
 
-env = gym.make(sys.argv[1])
+n_envs = int(sys.argv[2])
+env = gym.make(sys.argv[1]) if n_envs == 0 else gym.make_vec(sys.argv[1], num_envs=n_envs)
 env.reset(seed=0)
 env.step(env.action_space.sample() * 0)
 total = time.perf_counter() - t0
@@ -74,15 +76,23 @@ for name, seconds in own.most_common():
 
 
 def main() -> None:
-    env_id = sys.argv[1] if len(sys.argv) > 1 else "SeatEnv/TruckSeat-v0"
-    print(f"first-use compile of {env_id} (one fresh process, empty numba cache)")
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("env_id", nargs="?", default="SeatEnv/TruckSeat-v0")
+    ap.add_argument("--num-envs", type=int, default=0, help="profile gym.make_vec with this many envs "
+                    "(default: the single env, gym.make)")
+    args = ap.parse_args()
+    what = args.env_id if args.num_envs == 0 else f"make_vec({args.env_id}, num_envs={args.num_envs})"
+    print(f"first-use compile of {what} (one fresh process, empty numba cache)")
     for line in machine_info():
         print("  " + line)
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONWARNINGS="ignore",
                    PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
-        subprocess.run([sys.executable, "-c", CHILD, env_id], env=env, cwd=root, check=True)
+        subprocess.run([sys.executable, "-c", CHILD, args.env_id, str(args.num_envs)], env=env, cwd=root,
+                       check=True)
 
 
 if __name__ == "__main__":

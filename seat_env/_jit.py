@@ -24,8 +24,11 @@ logger = logging.getLogger("seat_env")
 COMPILE_SECONDS = 10
 COMPILE_SECONDS_ONE_CORE = 15
 #: The same for a truck vector env of 8 or more envs, whose vectorised physics kernel is inlined at
-#: numba's IR level (docs/model.md, "Integrator": 86 s measured on the development machine).
-COMPILE_SECONDS_VECTOR_TRUCK = 90
+#: numba's IR level (docs/model.md, "Integrator"): 86 s on the idle development machine while it
+#: compiled the literal sweep's substep too; without it (every other excitation) 72 s against
+#: 147 s with it, both measured with a sweep's two workers on the VM's two cores
+#: (benchmarks/profile_compile.py --num-envs 8). The literal sweep's vector env takes longer.
+COMPILE_SECONDS_VECTOR_TRUCK = 60
 
 _announced = False
 

@@ -169,10 +169,11 @@ def test_randomize_does_not_change_noise():
 
 
 # ---------------------------------------------------------------------------- vector == singles
+@pytest.mark.parametrize("n", [4, 9])  # 9: a truck batch of SMALL_BATCH or more runs the vectorised kernel
 @pytest.mark.parametrize("env_id", IDS)
-def test_vector_equals_singles(env_id):
-    n, duration = 4, 0.02  # 20 steps: the run crosses one autoreset
-    kw = dict(episode_duration=duration, t_reach=0.0)  # t_reach 0: metrics over the whole short episode
+def test_vector_equals_singles(env_id, n, **task_kwargs):
+    duration = 0.02  # 20 steps: the run crosses one autoreset
+    kw = dict(episode_duration=duration, t_reach=0.0, **task_kwargs)  # t_reach 0: metrics over the whole episode
     venv = gym.make_vec(env_id, num_envs=n, **kw)
     assert isinstance(venv, seat_env.SeatVectorEnv)
     singles = [gym.make(env_id, **kw) for _ in range(n)]
@@ -202,6 +203,16 @@ def test_vector_equals_singles(env_id):
                     for k in METRIC_KEYS:
                         assert vi["episode_metrics"][k][i] == info["episode_metrics"][k]
     assert venv.sim.t.max() < duration  # episodes restarted
+
+
+@pytest.mark.slow  # compiles the vectorised kernel with the literal sweep's path (about a minute)
+@pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeat-v1", "SeatEnv/TruckSeatRandom-v1"])
+def test_vector_equals_singles_under_the_literal_sweep(env_id):
+    from seat_env.envs._shell import STEP_KERNELS
+
+    assert gym.make_vec(env_id, num_envs=9, excitation_kwargs={"mode": "literal"}).unwrapped.sim._step_kernel \
+        is STEP_KERNELS["truck"][0]
+    test_vector_equals_singles(env_id, 9, excitation_kwargs={"mode": "literal"})
 
 
 def test_vector_seed_list():

@@ -124,7 +124,7 @@ def test_literal_sweep_arguments_are_checked():
 
 
 @pytest.mark.parametrize("mode", ["integrated", "literal"])
-def test_single_env_compiles_the_literal_path_only_under_the_literal_sweep(mode):
+def test_an_env_compiles_the_literal_path_only_under_the_literal_sweep(mode):
     from seat_env.dynamics.seat_only import _seat_block, seat_block_interpolated
     from seat_env.dynamics.truck import step_block_one, step_block_one_interpolated
     from seat_env.envs._shell import SEAT_ONLY_STEP_INTERPOLATED, SMALL_TRUCK_STEPS, STEP_KERNELS
@@ -134,8 +134,16 @@ def test_single_env_compiles_the_literal_path_only_under_the_literal_sweep(mode)
     paper = gym.make("SeatEnv/PaperSeat-v0", excitation_kwargs={"mode": mode})
     assert paper.unwrapped.sim._step_kernel is (STEP_KERNELS["seat_only"][0] if mode == "literal"
                                              else SEAT_ONLY_STEP_INTERPOLATED)
+    # a truck vector env (the vectorised kernel, serial and threaded) likewise
+    from seat_env.dynamics.truck import _step_block, step_block_interpolated
+    from seat_env.envs._shell import TRUCK_STEPS_INTERPOLATED
+
+    for n, variant in ((9, 0), (300, 1)):
+        venv = gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=n, excitation_kwargs={"mode": mode})
+        assert venv.unwrapped.sim._step_kernel is (STEP_KERNELS["truck"] if mode == "literal"
+                                                   else TRUCK_STEPS_INTERPOLATED)[variant]
     # the copies for the other excitations read the path's switch as a compile-time False
     for full, interpolated in ((step_block_one, step_block_one_interpolated),
-                               (_seat_block, seat_block_interpolated)):
+                               (_seat_block, seat_block_interpolated), (_step_block, step_block_interpolated)):
         assert full.py_func.__globals__["_literal_path"] is True
         assert interpolated.py_func.__globals__["_literal_path"] is False

@@ -441,7 +441,7 @@ def _step_block(state, params, road0, road1, spool_cmd, herm, n_sub, h, lo, hi, 
         for k in range(N_DERIVED):
             inv[k, j] = r[k]
     for sub in range(n_sub):
-        if literal:  # one loop per input form, so each stays straight-line for the vectoriser
+        if _literal_path and literal:  # one loop per input form, so each stays straight-line for the vectoriser
             for j in range(m):
                 i = base + uint64(j)
                 yj = (y[0, j], y[1, j], y[2, j], y[3, j], y[4, j], y[5, j], y[6, j], y[7, j], y[8, j], y[9, j],
@@ -472,9 +472,10 @@ def _step_block(state, params, road0, road1, spool_cmd, herm, n_sub, h, lo, hi, 
             out[k, i] = o[k, j]
 
 
-#: Whether :func:`_step_small` has the literal sweep's path: a global (lower case: not one of the
-#: packed-column constants), so numba prunes the branch at compile time in
-#: :data:`step_block_one_interpolated`, whose copy reads it as False.
+#: Whether :func:`_step_block` and :func:`_step_small` have the literal sweep's path: a global
+#: (lower case: not one of the packed-column constants), so numba prunes the branch at compile
+#: time in :data:`step_block_interpolated` and :data:`step_block_one_interpolated`, whose copies
+#: read it as False.
 _literal_path = True
 
 
@@ -537,6 +538,13 @@ step_block_one = _ONE["_step_small"]
 step_block_one_interpolated = rebound_copies(
     {"_step_small": _step_small}, "_one_interpolated",
     overrides={name: f for name, f in _ONE.items() if name != "_step_small"} | {"_literal_path": False})["_step_small"]
+#: :func:`_step_block` without the literal sweep's path: the vectorised kernel of every other
+#: excitation (the default sweeps, the ISO road, the bump). Its helpers are the IR-inlined
+#: originals, so it vectorises as :func:`_step_block` does; its first compile skips the literal
+#: sweep's IR-inlined substep, a large share of the vector env's first-use minute. Like
+#: :data:`step_block_one_interpolated`, callers pick it only when the excitation is not the literal sweep.
+step_block_interpolated = rebound_copies({"_step_block": _step_block}, "_interpolated",
+                                         overrides={"_literal_path": False})["_step_block"]
 #: :func:`_eval` and :func:`_params_of` likewise (for code that evaluates one env at a time: resets).
 eval_one, params_of_one = _ONE["_eval"], _ONE["_params_of"]
 _HERM_CACHE: dict[tuple[int, float], np.ndarray] = {}

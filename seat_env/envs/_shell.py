@@ -37,8 +37,8 @@ from .._jit import PARALLEL_MIN_N, kernel, rebound_copies, serial_and_parallel
 from .._numerics import fma
 from ..dynamics.seat_only import _accel, _seat_block, seat_block_interpolated
 from ..dynamics.truck import (BLOCK, N_TRUCK_OUT, N_TRUCK_STATE, SMALL_BATCH, TRUCK_OUTPUT_NAMES,
-                              TRUCK_STATE_NAMES, _step_block, eval_one, params_of_one, step_block_one,
-                              step_block_one_interpolated)
+                              TRUCK_STATE_NAMES, _step_block, eval_one, params_of_one, step_block_interpolated,
+                              step_block_one, step_block_one_interpolated)
 from ..metrics._kernels import accumulate_range, sos_filter_range
 from ..road.reference import sine_reference
 from ..road.sweep import sweep_frequency_scalar, sweep_knot, sweep_phase_rate
@@ -485,6 +485,19 @@ SMALL_TRUCK_STEPS = {
                                     (False, "_small_interpolated", step_block_one_interpolated))}
 
 
+_truck_block_interpolated = rebound_copies({"_truck_block": _truck_block}, "_interpolated",
+                                           overrides={"_step_block": step_block_interpolated})["_truck_block"]
+#: The truck steps of batches of ``SMALL_BATCH`` envs or more, ``(serial, threaded)``, under every
+#: excitation but the literal sweep: :data:`STEP_KERNELS`' truck step over the vectorised physics
+#: kernel without that path (``truck.step_block_interpolated``), so a vector env's first step
+#: compiles one RK4 substep form instead of two.
+TRUCK_STEPS_INTERPOLATED = tuple(
+    rebound_copies({"_env_step_truck": _env_step_truck}, f"_interpolated_{variant}",
+                   overrides={"_truck_block": _truck_block_interpolated}, python=("_env_step_truck",),
+                   parallel=parallel)["_env_step_truck"]
+    for variant, parallel in (("serial", False), ("parallel", True)))
+
+
 #: The serial seat-only step (batches below ``PARALLEL_MIN_N``) under every excitation but the
 #: literal sweep: the same code over ``seat_only.seat_block_interpolated``, without that path.
 SEAT_ONLY_STEP_INTERPOLATED = rebound_copies(
@@ -500,13 +513,14 @@ def is_literal_sweep(C) -> bool:
 
 def step_kernel(model: str, n_envs: int, literal_sweep: bool):
     """The compiled step a batch of ``n_envs`` envs of ``model`` runs (threaded for large N);
-    ``literal_sweep`` (:func:`is_literal_sweep` of its constants) False picks a serial step
-    without that path."""
+    ``literal_sweep`` (:func:`is_literal_sweep` of its constants) False picks a step without
+    that path (every truck step, and the seat-only serial step)."""
     if model == "truck" and n_envs < SMALL_BATCH:
         return SMALL_TRUCK_STEPS[bool(literal_sweep)]
     if model == "seat_only" and n_envs < PARALLEL_MIN_N and not literal_sweep:
         return SEAT_ONLY_STEP_INTERPOLATED
-    return STEP_KERNELS[model][1 if n_envs >= PARALLEL_MIN_N else 0]
+    kernels = TRUCK_STEPS_INTERPOLATED if model == "truck" and not literal_sweep else STEP_KERNELS[model]
+    return kernels[1 if n_envs >= PARALLEL_MIN_N else 0]
 
 
 @kernel(inline="always", error_model="numpy")  # called once in each reset kernel
