@@ -11,7 +11,8 @@ from numba import njit, typeof
 from numba.core import sigutils
 from numba.core.registry import CPUDispatcher  # the dispatcher class ``njit`` builds
 
-__all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_ONE_CORE", "COMPILE_SECONDS_VECTOR_TRUCK", "kernel",
+__all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_ONE_CORE", "COMPILE_SECONDS_VECTOR_TRUCK",
+           "COMPILE_SECONDS_VECTOR_TRUCK_LITERAL", "kernel",
            "serial_and_parallel", "rebound_copies", "is_cold", "announce_compile", "expect_from_helper",
            "entry_point"]
 
@@ -23,12 +24,14 @@ logger = logging.getLogger("seat_env")
 #: TruckSeat and PaperSeat 8.4-9.9 s; on one core (:data:`COMPILE_SECONDS_ONE_CORE`) 13-16 s.
 COMPILE_SECONDS = 10
 COMPILE_SECONDS_ONE_CORE = 15
-#: The same for a truck vector env of 8 or more envs, whose vectorised physics kernel is inlined at
-#: numba's IR level (docs/model.md, "Integrator"): 86 s on the idle development machine while it
-#: compiled the literal sweep's substep too; without it (every other excitation) 72 s against
-#: 147 s with it, both measured with a sweep's two workers on the VM's two cores
-#: (benchmarks/profile_compile.py --num-envs 8). The literal sweep's vector env takes longer.
-COMPILE_SECONDS_VECTOR_TRUCK = 60
+#: The same for a truck vector env of 8 or more envs, whose vectorised physics kernel has its
+#: right-hand side inlined (docs/model.md, "Integrator"): 15 s measured with a sweep's two workers
+#: on the VM's two cores (benchmarks/profile_compile.py --num-envs 8), where numba's IR inlining
+#: had taken 147 s.
+COMPILE_SECONDS_VECTOR_TRUCK = 15
+#: The same under the literal sweep, whose vectorised kernel is still inlined at numba's IR level
+#: (86 s measured on the idle development machine).
+COMPILE_SECONDS_VECTOR_TRUCK_LITERAL = 90
 
 _announced = False
 
@@ -54,6 +57,34 @@ class CompiledOnlyDispatcher(CPUDispatcher):
         if self in _helpers and tuple(sigutils.normalize_signature(sig)[0]) not in self.overloads:
             _wait_for_cache(self, sig, *_helpers.pop(self))
         return super().compile(sig)
+
+
+class LLVMInlinedDispatcher(CompiledOnlyDispatcher):
+    """A compiled-only dispatcher whose machine-code definition carries LLVM's ``alwaysinline``:
+    LLVM inlines it into each compiled caller, where the caller's loops can then vectorise
+    across the inlined body.
+
+    numba's own ``inline="always"`` inlines at its IR level and types the caller again with the
+    callee's body in it, which for the truck's right-hand side in the vectorised kernel took most
+    of a vector env's first-use minute. LLVM inlines a callee when the caller is optimised (numba
+    links each callee's module into its callers) but leaves a body as large as that right-hand
+    side out by its cost model; the attribute overrides the cost model. The attribute is set on
+    every overload, compiled or loaded from numba's cache, before any caller links it.
+    """
+
+    def add_overload(self, cres):
+        name = cres.fndesc.llvm_func_name
+        library = cres.library
+        for module in (library._final_module, library._shared_module):
+            if module is None:
+                continue
+            try:
+                fn = module.get_function(name)
+            except NameError:  # a library loaded from the cache keeps its definition in the shared module
+                continue
+            if not fn.is_declaration:
+                fn.add_function_attribute("alwaysinline")
+        super().add_overload(cres)
 
 
 #: ``{dispatcher: (helper process, deadline)}``: functions another process is compiling now.
@@ -102,11 +133,15 @@ def kernel(*, python: bool = False, **flags):
     what Python calls (the step and reset kernels, public helpers, what tests call). Calling a function built without
     it from Python raises ``TypeError`` naming it.
     """
+    llvm_inline = flags.pop("llvm_inline", False)
     if python:
+        if llvm_inline:
+            raise ValueError("llvm_inline applies to compiled-only kernels (python=False)")
         return njit(cache=True, no_cfunc_wrapper=True, **flags)
 
     def decorate(fn):
-        dispatcher = CompiledOnlyDispatcher(py_func=fn, locals={}, targetoptions=dict(
+        cls = LLVMInlinedDispatcher if llvm_inline else CompiledOnlyDispatcher
+        dispatcher = cls(py_func=fn, locals={}, targetoptions=dict(
             nopython=True, no_cpython_wrapper=True, no_cfunc_wrapper=True, **flags))
         dispatcher.enable_caching()
         return dispatcher
@@ -135,7 +170,7 @@ def serial_and_parallel(fn, **flags):
 
 
 def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, inline: tuple = (),
-                   python: tuple = (), **flags) -> dict:
+                   python: tuple = (), llvm_inline: tuple = (), **flags) -> dict:
     """Compiled copies ``<name><suffix>`` of ``functions`` (``{global name: plain or jitted function}``,
     all of one module), without numba-IR inlining, that call each other's copies — and the
     ``overrides`` (``{global name: object}``) — instead of the originals.
@@ -144,7 +179,8 @@ def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, 
     The copies named in ``inline`` are IR-inlined into their callers instead (``inline="always"``):
     for small helpers and wrappers called once, whose own compile (a numba pipeline, and LLVM
     optimising and emitting again every callee linked into each level) costs more than typing
-    their body in the caller.
+    their body in the caller. The copies named in ``llvm_inline`` are compiled on their own and
+    inlined by LLVM into their compiled callers (:class:`LLVMInlinedDispatcher`).
 
     What it is for: numba's ``inline="always"`` inlines at the IR level, which the vectorised
     truck kernel needs (LLVM does not inline across numba functions) but which costs most of the
@@ -152,7 +188,7 @@ def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, 
     functions, with the same arithmetic, that compile in a fraction of the time. The copies carry
     their own names, so numba's on-disk cache keeps them apart from the originals.
     """
-    for what, names in (("inline", inline), ("python", python)):
+    for what, names in (("inline", inline), ("python", python), ("llvm_inline", llvm_inline)):
         unknown = set(names) - set(functions)
         if unknown:
             raise ValueError(f"{what}: names not among the functions copied: {sorted(unknown)}")
@@ -164,7 +200,7 @@ def rebound_copies(functions: dict, suffix: str, overrides: dict | None = None, 
         clone.__qualname__ = clone.__name__
         clone.__doc__ = fn.__doc__
         clone.__module__ = fn.__module__
-        out[name] = kernel(python=name in python, error_model="numpy",
+        out[name] = kernel(python=name in python, error_model="numpy", llvm_inline=name in llvm_inline,
                            inline="always" if name in inline else "never", **flags)(clone)
     scope.update(out)
     scope.update(overrides or {})

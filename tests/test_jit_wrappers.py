@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import re
 import pkgutil
 import subprocess
 import sys
@@ -123,3 +124,89 @@ def test_the_single_env_steps_through_its_one_specialisation_s_entry(env_id):
     assert sim._step_kernel.signatures == [key]  # one specialisation, the one of the bound arrays
     assert sim._step_entry is sim._step_kernel.overloads[key].entry_point
     assert copy.deepcopy(env).sim._step_entry is None  # a copy finds its own at its first step
+
+
+LLVM_MODULE = textwrap.dedent("""
+    from seat_env._jit import kernel
+
+    @kernel(error_model="numpy", llvm_inline=True)
+    def callee(x, k):
+        s = x
+        for _ in range(3):  # a body LLVM's cost model alone might not inline
+            s = s * k + x * x - k / (1.0 + x * x) + s * s * 1e-3
+        return s
+
+    @kernel(python=True, error_model="numpy")
+    def first(a, out):
+        for j in range(a.shape[0]):
+            out[j] = callee(a[j], 0.5)
+
+    @kernel(python=True, error_model="numpy")
+    def second(a, out):
+        for j in range(a.shape[0]):
+            out[j] = callee(a[j], 0.25) + 1.0
+""")
+
+LLVM_RUN = textwrap.dedent("""
+    import re
+    import sys
+    import numpy as np
+    sys.path.insert(0, sys.argv[1])
+    import llvm_inline_probe as m
+    f = getattr(m, sys.argv[2])
+    a = np.linspace(0.0, 1.0, 16)
+    out = np.empty(16)
+    f(a, out)
+    ir = f.inspect_llvm(f.signatures[0])
+    calls = len(re.findall(r"\\bcall\\b[^\\n]*@\\S*callee", ir))
+    print(calls, sum(m.callee.stats.cache_hits.values()), "<4 x double>" in ir or "<2 x double>" in ir)
+""")
+
+
+def test_an_llvm_inlined_helper_is_inlined_also_when_loaded_from_the_cache(tmp_path):
+    """``kernel(llvm_inline=True)``: the callee's body is inlined into its compiled callers (no
+    call left) and their loop vectorises, both when it was just compiled and when a later
+    process loads it from numba's cache and compiles a new caller against it."""
+    (tmp_path / "llvm_inline_probe.py").write_text(LLVM_MODULE)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+
+    def run(name):
+        out = subprocess.run([sys.executable, "-c", LLVM_RUN, str(tmp_path), name], env=env, capture_output=True,
+                             text=True, check=True).stdout.split()
+        return int(out[0]), int(out[1]), out[2] == "True"
+
+    assert run("first") == (0, 0, True)   # compiled, inlined, vectorised
+    assert run("second") == (0, 1, True)  # the callee from the cache, inlined into a new caller
+
+
+KERNEL_RUN = textwrap.dedent("""
+    import re
+    import numba
+    import numpy as np
+    from seat_env.dynamics import truck as T
+    from seat_env.params import ModelParams, pack_truck
+
+    @numba.njit(error_model="numpy")
+    def run(state, params, road0, road1, cmd, herm, n_sub, h, out, t0):
+        T.step_block_interpolated(state, params, road0, road1, cmd, herm, n_sub, h, 0, state.shape[1], out, False,
+                                  0.0, 0.0, 0.0, t0)
+
+    n = 8
+    params = np.ascontiguousarray(np.repeat(pack_truck(ModelParams())[:, None], n, axis=1))
+    road = np.zeros((4, n))
+    run(np.zeros((12, n)), params, road, road, np.zeros(n), T.hermite_table(4, 1e-3), 4, 0.25e-3,
+        np.empty((9, n)), np.zeros(n))
+    k = T.step_block_interpolated
+    ir = k.inspect_llvm(k.signatures[0])
+    print(len(re.findall(r"\\bcall\\b[^\\n]*@\\S*_eval_vec", ir)), "<4 x double>" in ir or "<2 x double>" in ir)
+""")
+
+
+def test_the_vectorised_truck_kernel_has_the_right_hand_side_inlined(tmp_path):
+    """The vector env's physics kernel calls no right-hand side: LLVM inlined ``_eval_vec``, which
+    lets the loop over envs vectorise (compiled in a fresh process with an empty cache, so its IR
+    is there to read)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    out = subprocess.run([sys.executable, "-c", KERNEL_RUN], env=env, capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["0", "True"]

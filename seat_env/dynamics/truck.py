@@ -538,13 +538,22 @@ step_block_one = _ONE["_step_small"]
 step_block_one_interpolated = rebound_copies(
     {"_step_small": _step_small}, "_one_interpolated",
     overrides={name: f for name, f in _ONE.items() if name != "_step_small"} | {"_literal_path": False})["_step_small"]
-#: :func:`_step_block` without the literal sweep's path: the vectorised kernel of every other
-#: excitation (the default sweeps, the ISO road, the bump). Its helpers are the IR-inlined
-#: originals, so it vectorises as :func:`_step_block` does; its first compile skips the literal
-#: sweep's IR-inlined substep, a large share of the vector env's first-use minute. Like
-#: :data:`step_block_one_interpolated`, callers pick it only when the excitation is not the literal sweep.
+#: The helpers of :func:`_step_block` compiled as for the single env (``_ONE``'s), except that the
+#: right-hand side :func:`_eval` is inlined by LLVM into its callers (``llvm_inline``), not by
+#: numba: what the vectorised kernel needs (straight-line code in the loop over envs) at a
+#: fraction of the compile time of numba's IR inlining.
+_VEC = rebound_copies(
+    {name: f for name, f in list(globals().items())
+     if isinstance(f, Dispatcher) and f.py_func.__module__ == __name__ and f.targetoptions.get("inline") == "always"},
+    "_vec", inline=_ONE_INLINED, llvm_inline=("_eval",))
+#: :func:`_step_block` without the literal sweep's path, over the :data:`_VEC` helpers: the
+#: vectorised kernel of every other excitation (the default sweeps, the ISO road, the bump). Its
+#: first compile skips the literal sweep's substep and numba's IR inlining of the right-hand side,
+#: which took most of a vector env's first-use minute; it runs as fast as :func:`_step_block`, with
+#: the same arithmetic. Like :data:`step_block_one_interpolated`, callers pick it only when the
+#: excitation is not the literal sweep.
 step_block_interpolated = rebound_copies({"_step_block": _step_block}, "_interpolated",
-                                         overrides={"_literal_path": False})["_step_block"]
+                                         overrides=_VEC | {"_literal_path": False})["_step_block"]
 #: :func:`_eval` and :func:`_params_of` likewise (for code that evaluates one env at a time: resets).
 eval_one, params_of_one = _ONE["_eval"], _ONE["_params_of"]
 _HERM_CACHE: dict[tuple[int, float], np.ndarray] = {}

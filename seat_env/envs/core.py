@@ -22,8 +22,8 @@ from ..metrics import CHATTER_FILTER_ORDER, EpisodeMetricsAccumulator
 from ..metrics.weighting import butter_highpass_sos, weighting_sos
 from ..params import RANDOMIZATION, ModelParams, pack_seat_only, pack_truck, randomization_bounds, sample_params
 from ..road import make_excitation, make_reference
-from .._jit import (COMPILE_SECONDS, COMPILE_SECONDS_ONE_CORE, COMPILE_SECONDS_VECTOR_TRUCK, PARALLEL_MIN_N,
-                    announce_compile, entry_point)
+from .._jit import (COMPILE_SECONDS, COMPILE_SECONDS_ONE_CORE, COMPILE_SECONDS_VECTOR_TRUCK,
+                    COMPILE_SECONDS_VECTOR_TRUCK_LITERAL, PARALLEL_MIN_N, announce_compile, entry_point)
 from ._compile_helper import start as start_compile_helper
 from ._shell import EXC_EXTERNAL, MAX_COST, RESET_KERNELS, is_literal_sweep, step_kernel
 from .schema import (C_TABLES, CONSTS, INFO_ALIASES, INFO_KEYS, INFO_ROWS, NOISE_CHANNELS, W_FIXED, index,
@@ -119,13 +119,16 @@ class SeatSimulation(ViewOwner):
         self._rng_param: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
         self._rng_noise: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
         self._build_layout()
-        vector_truck = config.model == "truck" and n >= SMALL_BATCH  # the IR-inlined kernel: slower to compile
+        vector_truck = config.model == "truck" and n >= SMALL_BATCH  # the vectorised physics kernel
         step = self._step_kernel
-        # the vector truck's minute is its physics kernel, which a helper would not shorten
+        # no helper for the vectorised kernel: it was left out while that kernel's IR-inlined physics
+        # took a minute, which a helper would not shorten (not tried since LLVM inlines it instead)
         helper = start_compile_helper(config.model, step) if n < PARALLEL_MIN_N and not vector_truck else None
-        announce_compile(step, RESET_KERNELS[config.model],
-                         seconds=COMPILE_SECONDS_VECTOR_TRUCK if vector_truck
-                         else COMPILE_SECONDS if helper is not None else COMPILE_SECONDS_ONE_CORE)
+        if vector_truck:
+            seconds = COMPILE_SECONDS_VECTOR_TRUCK_LITERAL if is_literal_sweep(self.C) else COMPILE_SECONDS_VECTOR_TRUCK
+        else:
+            seconds = COMPILE_SECONDS if helper is not None else COMPILE_SECONDS_ONE_CORE
+        announce_compile(step, RESET_KERNELS[config.model], seconds=seconds)
 
     def _with_seat_mass(self, p: ModelParams) -> ModelParams:
         """``p`` with the ``seat_mass`` option's mass (``p`` itself when the option is None)."""
