@@ -523,13 +523,14 @@ _truck_step_serial, _truck_step_parallel = serial_and_parallel(_truck_step)
 #: (or is a one-line wrapper), so typing its body there costs less than compiling it on its own.
 _ONE_INLINED = ("_packed_of", "_derived", "_static_tire_loads", "_herm_weights", "_eval_at", "_dot4", "_rk4_substep",
                 "_rk4_stages", "_rk4_literal_substep")
+#: This module's IR-inlined helpers (``inline="always"``), ``{name: dispatcher}``: what the
+#: single env's and the vectorised kernel's copies below are made of.
+_HELPERS = {name: f for name, f in list(globals().items())
+            if isinstance(f, Dispatcher) and f.py_func.__module__ == __name__ and f.targetoptions.get("inline") == "always"}
 #: :func:`_step_small` and the helpers it calls, compiled without numba-IR inlining
 #: (``seat_env._jit.rebound_copies``): the single env's physics kernel, which compiles in a
 #: fraction of the vectorised :func:`_step_block`'s time and steps one env as fast.
-_ONE = rebound_copies(
-    {name: f for name, f in list(globals().items())
-     if isinstance(f, Dispatcher) and f.py_func.__module__ == __name__ and f.targetoptions.get("inline") == "always"}
-    | {"_step_small": _step_small}, "_one", inline=_ONE_INLINED)
+_ONE = rebound_copies(_HELPERS | {"_step_small": _step_small}, "_one", inline=_ONE_INLINED)
 step_block_one = _ONE["_step_small"]
 #: :data:`step_block_one` without the literal sweep's path (the same helpers' copies): the kernel of
 #: every other excitation, whose first compile skips the literal sweep's substep. Called with
@@ -542,10 +543,7 @@ step_block_one_interpolated = rebound_copies(
 #: right-hand side :func:`_eval` is inlined by LLVM into its callers (``llvm_inline``), not by
 #: numba: what the vectorised kernel needs (straight-line code in the loop over envs) at a
 #: fraction of the compile time of numba's IR inlining.
-_VEC = rebound_copies(
-    {name: f for name, f in list(globals().items())
-     if isinstance(f, Dispatcher) and f.py_func.__module__ == __name__ and f.targetoptions.get("inline") == "always"},
-    "_vec", inline=_ONE_INLINED, llvm_inline=("_eval",))
+_VEC = rebound_copies(_HELPERS, "_vec", inline=_ONE_INLINED, llvm_inline=("_eval",))
 #: :func:`_step_block` without the literal sweep's path, over the :data:`_VEC` helpers: the
 #: vectorised kernel of every other excitation (the default sweeps, the ISO road, the bump). Its
 #: first compile skips the literal sweep's substep and numba's IR inlining of the right-hand side,
