@@ -3,8 +3,8 @@
 Both sides run with their default wrappers and a constant valid action (seat_env: 0.0,
 CartPole: push right), resetting when an episode ends. Anchors measured in the same run:
 
-* single env: ``gym.make("SeatEnv/TruckSeat-v0")`` / ``PaperSeat-v0`` vs ``gym.make("CartPole-v1")``;
-* batched: ``gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=N)`` vs
+* single env: ``gym.make("SeatEnv/TruckSeat-v1")`` / ``PaperSeat-v1`` vs ``gym.make("CartPole-v1")``;
+* batched: ``gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=N)`` vs
   ``gym.make_vec("CartPole-v1", num_envs=N, vectorization_mode="vector_entry_point")``, N = 8, 64, 4096
   (both autoreset themselves).
 
@@ -61,7 +61,7 @@ def vector_stepper(env_id: str, n: int, action, **kw):
 VECTOR_NS = (8, 64, 4096)
 #: Single envs measured: the two of the goals, then the road tasks (their excitation is sampled
 #: by a separate compiled call each step, not inside the fused step).
-SINGLE_IDS = ("SeatEnv/TruckSeat-v0", "SeatEnv/PaperSeat-v0", "SeatEnv/TruckSeatRoad-v0", "SeatEnv/TruckSeatBump-v0")
+SINGLE_IDS = ("SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeatRoad-v0", "SeatEnv/TruckSeatBump-v1")
 
 
 # --------------------------------------------------------------------------- main
@@ -84,7 +84,7 @@ def main() -> None:
             fn()
         env.close()
     for n in VECTOR_NS:
-        fn, env = vector_stepper("SeatEnv/TruckSeat-v0", n, seat_action)
+        fn, env = vector_stepper("SeatEnv/TruckSeat-v1", n, seat_action)
         for _ in range(5):
             fn()
         env.close()
@@ -110,7 +110,7 @@ def main() -> None:
         fn, env = vector_stepper("CartPole-v1", n, cart_action, vectorization_mode="vector_entry_point")
         cart_rate = best_rate(fn, 20, repeats, target)
         env.close()
-        fn, env = vector_stepper("SeatEnv/TruckSeat-v0", n, seat_action)
+        fn, env = vector_stepper("SeatEnv/TruckSeat-v1", n, seat_action)
         rate = best_rate(fn, 5 if n == 4096 else 50, repeats, target)
         env.close()
         results.append((f"make_vec(TruckSeat, {n})", n, rate,
@@ -141,11 +141,12 @@ def main() -> None:
     print("   gym.make for N=1, make_vec(..., vectorization_mode='vector_entry_point') for N>1)")
     print()
 
-    r1 = ratio["gym.make(TruckSeat-v0)"]
-    rp = ratio["gym.make(PaperSeat-v0)"]
+    r1 = ratio["gym.make(TruckSeat-v1)"]
+    rp = ratio["gym.make(PaperSeat-v1)"]
     r4k = ratio["make_vec(TruckSeat, 4096)"]
-    print("Goals:")
+    print("Goals (the environments issue's 2×; issue 13's floors 1.5× and 0.25×):")
     print(f"  TruckSeat single env >= 2× CartPole          : {r1:.2f}× -> {'met' if r1 >= 2 else 'NOT met'}")
+    print(f"  TruckSeat single env >= 1.5× CartPole        : {r1:.2f}× -> {'met' if r1 >= 1.5 else 'NOT met'}")
     print(f"  PaperSeat single env >= 2× CartPole          : {rp:.2f}× -> {'met' if rp >= 2 else 'NOT met'}")
     print(f"  TruckSeat N=4096 >= 0.25× CartPole vector env : {r4k:.2f}× -> "
           f"{'met' if r4k >= 0.25 else 'NOT met'}")

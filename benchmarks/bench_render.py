@@ -3,13 +3,13 @@
 Measured (best of a few repeats after a warm-up):
 
 * ms per frame of ``env.render()`` with ``render_mode="rgb_array"``, one frame every 40 steps (a
-  25 fps video's rate) with the 2 s trace full, on ``SeatEnv/TruckSeat-v0`` and ``PaperSeat-v0``
+  25 fps video's rate) with the 2 s trace full, on ``SeatEnv/TruckSeat-v1`` and ``PaperSeat-v1``
   (the env's figure, built at its first frame, is kept), and of
   ``seat_env.envs.render.render_frame`` (a fresh figure per frame: what an env's first frame
   costs);
 * the anchor: ``CartPole-v1``'s ``rgb_array`` frame (pygame; skipped with a note when pygame is
   not installed);
-* one 10 s ``TruckSeat-v0`` episode recorded by ``gymnasium.wrappers.RecordVideo`` at the default
+* one 10 s ``TruckSeat-v1`` episode recorded by ``gymnasium.wrappers.RecordVideo`` at the default
   25 fps (``render_mode="rgb_array_list"``, 251 frames) and at 10 fps (101 frames), as wall and
   CPU time (this process and its ffmpeg child): stepping and drawing, then encoding (``close``;
   needs moviepy, else only the drawing is timed).
@@ -31,7 +31,7 @@ import numpy as np
 
 from _common import best_rate, parse_args, print_footer, print_header  # noqa: E402  (sibling module of the scripts)
 
-EPISODE_ID = "SeatEnv/TruckSeat-v0"
+EPISODE_ID = "SeatEnv/TruckSeat-v1"
 STEPS_PER_FRAME = 40  # control steps between frames at the default 25 fps
 
 
@@ -132,7 +132,7 @@ def main() -> None:
     else:
         cart = None
         print("  (anchor skipped: CartPole-v1's rgb_array render needs pygame)")
-    for env_id in (EPISODE_ID, "SeatEnv/PaperSeat-v0"):
+    for env_id in (EPISODE_ID, "SeatEnv/PaperSeat-v1"):
         name = env_id.split("/")[1]
         rows.append((f"{name} env.render() (kept figure)", best_rate(seat_frame(env_id, False), 3, repeats, target)))
     rows.append((f"{EPISODE_ID.split('/')[1]} render_frame (fresh figure)",

@@ -5,7 +5,7 @@ user + sys, of that run: on a shared machine the wall clock grows with the other
 time much less):
 
 * ``import seat_env`` (warm: byte-code compiled), against ``import gymnasium``;
-* ``gym.make`` + ``reset`` + first ``step`` of ``SeatEnv/TruckSeat-v0`` and ``PaperSeat-v0``,
+* ``gym.make`` + ``reset`` + first ``step`` of ``SeatEnv/TruckSeat-v1`` and ``PaperSeat-v1``,
   with an **empty numba cache** (``NUMBA_CACHE_DIR`` a new folder: what a fresh install sees, the
   first-use compile included) and with a warm cache, against the same for ``CartPole-v1``;
 * ``seat-env list``;
@@ -76,7 +76,7 @@ def main() -> None:
 
     t_cart = best(repeats, lambda: run_child(FIRST_STEP.format(extra="", env_id="CartPole-v1")))
     add("CartPole-v1: make + reset + first step (anchor)", t_cart)
-    for env_id in ("SeatEnv/TruckSeat-v0", "SeatEnv/PaperSeat-v0"):
+    for env_id in ("SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1"):
         code = FIRST_STEP.format(extra="\nimport seat_env", env_id=env_id)
 
         def cold():

@@ -6,8 +6,8 @@ of the functions compiled inside it (a callee is compiled while its caller is ty
 is the time spent inside numba's ``numba:llvm_lock`` events. This is the table behind
 docs/integrations.md, "First use".
 
-    python benchmarks/profile_compile.py                      # SeatEnv/TruckSeat-v0
-    python benchmarks/profile_compile.py SeatEnv/PaperSeat-v0
+    python benchmarks/profile_compile.py                      # SeatEnv/TruckSeat-v1
+    python benchmarks/profile_compile.py SeatEnv/PaperSeat-v1
     python benchmarks/profile_compile.py SeatEnv/TruckSeat-v1 --num-envs 8   # gym.make_vec's
 """
 
@@ -79,7 +79,7 @@ def main() -> None:
     import argparse
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("env_id", nargs="?", default="SeatEnv/TruckSeat-v0")
+    ap.add_argument("env_id", nargs="?", default="SeatEnv/TruckSeat-v1")
     ap.add_argument("--num-envs", type=int, default=0, help="profile gym.make_vec with this many envs "
                     "(default: the single env, gym.make)")
     args = ap.parse_args()

@@ -9,8 +9,8 @@ another count as that one (the physics kernel ``_step_block`` holds its RK4 stag
 right-hand side). Needs ``perf`` and ``nm`` (binutils); the step runs single-threaded, so the
 shares are those of one core.
 
-    python benchmarks/profile_step.py                         # TruckSeat-v0, N = 4096
-    python benchmarks/profile_step.py SeatEnv/PaperSeat-v0 1024
+    python benchmarks/profile_step.py                         # TruckSeat-v1, N = 4096
+    python benchmarks/profile_step.py SeatEnv/PaperSeat-v1 1024
 """
 
 from __future__ import annotations
@@ -85,7 +85,7 @@ def _short(mangled: str) -> str:
 
 
 def main() -> None:
-    env_id = sys.argv[1] if len(sys.argv) > 1 else "SeatEnv/TruckSeat-v0"
+    env_id = sys.argv[1] if len(sys.argv) > 1 else "SeatEnv/TruckSeat-v1"
     n = int(sys.argv[2]) if len(sys.argv) > 2 else 4096
     steps = 400
     for tool in ("perf", "nm"):

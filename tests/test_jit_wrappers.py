@@ -126,6 +126,114 @@ def test_the_single_env_steps_through_its_one_specialisation_s_entry(env_id):
     assert copy.deepcopy(env).sim._step_entry is None  # a copy finds its own at its first step
 
 
+NRT_RUN = textwrap.dedent("""
+    import sys
+    import gymnasium as gym
+    import numpy as np
+    import seat_env
+    from numba.core.runtime import rtsys
+
+    def counts():
+        s = rtsys.get_allocation_stats()
+        return s.mi_alloc, s.mi_free
+
+    for env_id in sys.argv[1:]:
+        env_id, _, n = env_id.partition(":")  # "id:N": a vector env of N envs
+        n = int(n) if n else None
+        env = gym.make(env_id) if n is None else gym.make_vec(env_id, num_envs=n)
+        env.reset(seed=1)
+        a = env.action_space.sample() * 0
+        for _ in range(5):  # compile / load, first-step bookkeeping
+            env.step(a)
+        a0, f0 = counts()
+        for _ in range(300):
+            env.step(a)
+        a1, f1 = counts()
+        print(env_id, n, a1 - a0, f1 - f0)
+""")
+
+
+def test_kernel_nrt_false_is_for_python_entries_only():
+    with pytest.raises(ValueError, match="nrt=False applies to kernels called from Python"):
+        _jit.kernel(nrt=False)
+
+
+#: Single envs, then vector envs ("id:N") in the same process: N = 2 steps through the single
+#: env's kernel (by its dispatcher), N = 9 through the vectorised kernel, with NRT records, whose
+#: callees the single env's kernel shares.
+NRT_IDS = ["SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeatRoad-v0", "SeatEnv/TruckSeatBump-v1",
+           "SeatEnv/TruckSeat-v1:2", "SeatEnv/PaperSeat-v1:2", "SeatEnv/TruckSeat-v1:9"]
+
+
+def _check_nrt_counts(env: dict) -> None:
+    out = subprocess.run([sys.executable, "-c", NRT_RUN, *NRT_IDS], env=dict(env, NUMBA_NRT_STATS="1"),
+                         capture_output=True, text=True, check=True)
+    rows = [line.split() for line in out.stdout.splitlines()]
+    assert len(rows) == len(NRT_IDS), out.stdout + out.stderr
+    for env_id, n, allocated, freed in rows:
+        assert int(allocated) == int(freed), (env_id, n, allocated, freed)  # nothing leaks or is freed early
+        if n in ("None", "2") and env_id != "SeatEnv/TruckSeatRoad-v0":
+            assert int(allocated) == 0, (env_id, n, allocated)
+
+
+def test_the_single_env_steps_allocate_no_nrt_record():
+    """The single env's step entries unbox their nine arrays without NRT records
+    (``kernel(nrt=False)``): a step allocates none (with records, nine a step). A vector env
+    with records frees every one it allocates, also after the single envs ran in its process
+    (the road's knot kernel allocates its interpolation arrays, so TruckSeatRoad counts some).
+    Counted by numba's NRT statistics, which must be switched on at start-up."""
+    for model, literal in (("truck", False), ("truck", True), ("seat_only", False)):
+        assert _shell.step_kernel(model, 1, literal).targetoptions.get("_nrt") is False, (model, literal)
+    _check_nrt_counts(dict(os.environ))
+
+
+def test_every_kernel_sets_nrt_itself():
+    """Every kernel sets ``_nrt`` itself, so none inherits it from its first caller (next test)."""
+    for name, d in _package_dispatchers().items():
+        assert d.targetoptions.get("_nrt") in (True, False), name
+
+
+NRT_PROBE = textwrap.dedent("""
+    from seat_env._jit import kernel
+
+    @kernel(error_model="numpy")
+    def first(r):
+        return r[0]
+
+    @kernel(error_model="numpy")
+    def row(a):
+        return first(a[1])  # a row view, counted under NRT
+
+    @kernel(python=True, nrt=False)
+    def lean(a):
+        return row(a)
+""")
+
+NRT_PROBE_RUN = textwrap.dedent("""
+    import sys
+    import numpy as np
+    sys.path.insert(0, sys.argv[1])
+    import jit_nrt_probe as m
+    print(m.lean(np.arange(6.0).reshape(2, 3)))
+    print("NRT_incref" in m.row.inspect_llvm(m.row.signatures[0]))
+""")
+
+
+def test_a_helper_first_compiled_for_an_nrt_less_entry_keeps_its_reference_counts(tmp_path):
+    """A numba function that leaves ``_nrt`` unset inherits it from the caller it is first
+    compiled for (numba's ConfigStack), and numba's cache hands that compile to every later
+    caller: shell helpers first compiled for the single env's NRT-less entry left the views
+    they take uncounted in the vectorised kernel, whose arrays have NRT records, and a test run
+    crashed there (heap corruption). ``kernel`` sets ``_nrt`` on every function: a helper first
+    compiled for an NRT-less entry still counts the row view it takes (its IR increfs it).
+    Fresh process, empty cache."""
+    (tmp_path / "jit_nrt_probe.py").write_text(NRT_PROBE)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    out = subprocess.run([sys.executable, "-c", NRT_PROBE_RUN, str(tmp_path)], env=env, capture_output=True,
+                         text=True, check=True).stdout.split()
+    assert out == ["3.0", "True"]
+
+
 LLVM_MODULE = textwrap.dedent("""
     from seat_env._jit import kernel
 

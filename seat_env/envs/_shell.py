@@ -480,7 +480,7 @@ STEP_KERNELS = {"truck": serial_and_parallel(_env_step_truck),
 SMALL_TRUCK_STEPS = {
     literal: rebound_copies({"_truck_block": _truck_block, "_env_step_truck": _env_step_truck}, suffix,
                             overrides={"_step_block": physics}, inline=("_truck_block",),
-                            python=("_env_step_truck",))["_env_step_truck"]
+                            python=("_env_step_truck",), no_nrt=("_env_step_truck",))["_env_step_truck"]
     for literal, suffix, physics in ((True, "_small", step_block_one),
                                     (False, "_small_interpolated", step_block_one_interpolated))}
 
@@ -503,7 +503,7 @@ TRUCK_STEPS_INTERPOLATED = tuple(
 SEAT_ONLY_STEP_INTERPOLATED = rebound_copies(
     {"_seat_only_block": _seat_only_block, "_env_step_seat_only": _env_step_seat_only}, "_interpolated",
     overrides={"_seat_block": seat_block_interpolated}, inline=("_seat_only_block",),
-    python=("_env_step_seat_only",))["_env_step_seat_only"]
+    python=("_env_step_seat_only",), no_nrt=("_env_step_seat_only",))["_env_step_seat_only"]
 
 
 def is_literal_sweep(C) -> bool:

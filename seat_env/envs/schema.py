@@ -70,15 +70,17 @@ STEP_KEYS = _INFO_FLOATS + ("action_clipped",) + _INFO_FLAGS + _INFO_TAIL + tupl
 
 
 def info_dict_builder(vector: bool = False) -> Callable[..., dict[str, Any]]:
-    """A step's ``info`` dict from its info rows, generated from the declarations as one dict
-    display (the fastest way Python builds a dict), so the per-step cost stays that of a
-    hand-written literal.
+    """A step's ``info`` dict from its info rows, built by code generated from the declarations.
 
     ``build(v, clipped)`` (the single env): ``v`` the info row values (a list), ``clipped`` a bool.
     ``vector=True``: ``build(v, clipped, masks)`` in Gymnasium's vector layout, ``v`` the
     ``(len(INFO_ROWS), N)`` info array of the step (its rows become the float entries, so it must
     be a fresh array), ``clipped`` an (N,) bool array and ``masks`` a ``(len(STEP_KEYS), N)`` bool
     array whose rows become the ``_key`` masks, in :data:`STEP_KEYS` order.
+
+    The dict is a copy of a template holding every key in order, whose values are then replaced
+    one by one: copying a dict clones its hash table, so no key is hashed or inserted per step
+    (the single env's 23 keys: 0.75 µs against 1.13 µs for the same dict as one dict display).
     """
     row = index(INFO_ROWS)
 
@@ -89,12 +91,17 @@ def info_dict_builder(vector: bool = False) -> Callable[..., dict[str, Any]]:
             return f"v[{row[INFO_ALIASES[k]]}]" + (".copy()" if vector else "")
         return f"v[{row[k]}]" + (" != 0.0" if k in _INFO_FLAGS else "")
 
-    items = [f"{k!r}: {value(k)}" for k in STEP_KEYS]
+    items = [(k, value(k)) for k in STEP_KEYS]
     args = "v, clipped"
     if vector:
-        items += [f"'_{k}': masks[{j}]" for j, k in enumerate(STEP_KEYS)]
+        items += [(f"_{k}", f"masks[{j}]") for j, k in enumerate(STEP_KEYS)]
         args += ", masks"
-    return eval(f"lambda {args}: {{{', '.join(items)}}}")  # noqa: S307 - built from the constants above
+    lines = [f"def build({args}):", "    d = _template_copy()"]
+    lines += [f"    d[{k!r}] = {expr}" for k, expr in items]
+    lines.append("    return d")
+    namespace = {"_template_copy": dict.fromkeys(k for k, _ in items).copy}
+    exec("\n".join(lines), namespace)  # noqa: S102 - built from the constants above
+    return namespace["build"]
 
 
 # ---------------------------------------------------------------------- W rows

@@ -20,7 +20,7 @@ __all__ = ["SeatEnv", "INFO_KEYS", "VIDEO_FPS"]
 #: control periods of 1 ms).
 VIDEO_FPS = 25
 
-#: A step's ``info`` dict from the info row values (one dict display generated from the schema).
+#: A step's ``info`` dict from the info row values (code generated from the schema).
 _info_dict = info_dict_builder()
 
 

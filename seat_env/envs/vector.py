@@ -17,8 +17,8 @@ from .schema import BOOL_KEYS, INFO_KEYS, STEP_KEYS, info_dict_builder
 
 __all__ = ["SeatVectorEnv", "unbatch_info"]
 
-#: A step's info dict in the vector layout, from the step's info array (one dict display
-#: generated from the schema).
+#: A step's info dict in the vector layout, from the step's info array (code generated from the
+#: schema).
 _step_info = info_dict_builder(vector=True)
 
 

@@ -14,7 +14,7 @@ __all__ = ["Bump"]
 _TRACKS = ("both", "left", "right")
 
 
-@kernel(python=True)
+@kernel(python=True, nrt=False)  # allocates nothing: its arrays need no NRT records (seat_env._jit.kernel)
 def _bump_knots(t, height, length, speed, t_start, mask_left, mask_right, out):
     """Rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` at times ``t`` (N,) (see :class:`Bump`).
 
