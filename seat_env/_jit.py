@@ -27,7 +27,7 @@ COMPILE_SECONDS_ONE_CORE = 15
 #: The same for a truck vector env of 8 or more envs, whose vectorised physics kernel has its
 #: right-hand side inlined (docs/model.md, "Integrator"): 15 s measured with a sweep's two workers
 #: on the VM's two cores (benchmarks/profile_compile.py --num-envs 8), where numba's IR inlining
-#: had taken 147 s.
+#: had taken 147 s; on the idle VM 11.4 s with the compile helper, 16 s without (2026-12-23).
 COMPILE_SECONDS_VECTOR_TRUCK = 15
 #: The same under the literal sweep, whose vectorised kernel is still inlined at numba's IR level
 #: (86 s measured on the idle development machine).

@@ -38,11 +38,13 @@ CHILD = textwrap.dedent("""
     import seat_env.envs.core as core
     core.start_compile_helper = spy
 
-    env = gym.make(sys.argv[1])
+    n = int(sys.argv[2])  # 0: a single env, else a vector env of n envs
+    env = gym.make(sys.argv[1]) if n == 0 else gym.make_vec(sys.argv[1], num_envs=n)
     obs, _ = env.reset(seed=3)
     trace = [obs.tolist()]
     for k in range(20):
-        obs, *_ = env.step(np.array([0.3 * np.sin(0.7 * k)], dtype=np.float32))
+        a = np.array([0.3 * np.sin(0.7 * k)], dtype=np.float32)
+        obs, *_ = env.step(a if n == 0 else np.tile(a, (n, 1)))
         trace.append(obs.tolist())
     stats = _shell._end_block.stats
     exits = [p.wait(timeout=300) for p in helpers]
@@ -51,11 +53,11 @@ CHILD = textwrap.dedent("""
 """)
 
 
-def _cold_run(env_id, cache_dir, helper=True):
+def _cold_run(env_id, cache_dir, helper=True, num_envs=0):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
     env[_compile_helper.ENV_SWITCH] = "1" if helper else "0"
-    out = subprocess.run([sys.executable, "-c", CHILD, env_id], env=env, capture_output=True, text=True,
-                         check=True, timeout=600).stdout
+    out = subprocess.run([sys.executable, "-c", CHILD, env_id, str(num_envs)], env=env, capture_output=True,
+                         text=True, check=True, timeout=600).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
@@ -77,6 +79,15 @@ def test_the_user_process_loads_the_shell_the_helper_compiled_and_steps_the_same
 @needs_two_cpus
 def test_the_seat_only_model_has_its_helper_too(tmp_path):
     run = _cold_run("SeatEnv/PaperSeat-v1", tmp_path)
+    assert run["started"] == [True] and run["helper_exit"] == [0]
+    assert (run["hits"], run["misses"]) == (1, 0)
+
+
+@needs_two_cpus
+def test_a_vector_env_loads_the_shell_the_helper_compiled(tmp_path):
+    """The vectorised truck kernel calls the shell with the helper's argument types, so a vector
+    env's first use loads it too (8 envs: the vectorised physics kernel)."""
+    run = _cold_run("SeatEnv/TruckSeat-v1", tmp_path, num_envs=8)
     assert run["started"] == [True] and run["helper_exit"] == [0]
     assert (run["hits"], run["misses"]) == (1, 0)
 

@@ -23,7 +23,7 @@ from ..metrics.weighting import butter_highpass_sos, weighting_sos
 from ..params import RANDOMIZATION, ModelParams, pack_seat_only, pack_truck, randomization_bounds, sample_params
 from ..road import make_excitation, make_reference
 from .._jit import (COMPILE_SECONDS, COMPILE_SECONDS_ONE_CORE, COMPILE_SECONDS_VECTOR_TRUCK,
-                    COMPILE_SECONDS_VECTOR_TRUCK_LITERAL, PARALLEL_MIN_N, announce_compile, entry_point)
+                    COMPILE_SECONDS_VECTOR_TRUCK_LITERAL, announce_compile, entry_point)
 from ._compile_helper import start as start_compile_helper
 from ._shell import EXC_EXTERNAL, MAX_COST, RESET_KERNELS, is_literal_sweep, step_kernel
 from .schema import (C_TABLES, CONSTS, INFO_ALIASES, INFO_KEYS, INFO_ROWS, NOISE_CHANNELS, W_FIXED, index,
@@ -121,9 +121,7 @@ class SeatSimulation(ViewOwner):
         self._build_layout()
         vector_truck = config.model == "truck" and n >= SMALL_BATCH  # the vectorised physics kernel
         step = self._step_kernel
-        # no helper for the vectorised kernel: it was left out while that kernel's IR-inlined physics
-        # took a minute, which a helper would not shorten (not tried since LLVM inlines it instead)
-        helper = start_compile_helper(config.model, step) if n < PARALLEL_MIN_N and not vector_truck else None
+        helper = start_compile_helper(config.model, step)
         if vector_truck:
             seconds = COMPILE_SECONDS_VECTOR_TRUCK_LITERAL if is_literal_sweep(self.C) else COMPILE_SECONDS_VECTOR_TRUCK
         else:
