@@ -9,6 +9,7 @@ import types
 
 from numba import njit, typeof
 from numba.core import sigutils
+from numba.core.cpu import CPUTargetOptions
 from numba.core.registry import CPUDispatcher  # the dispatcher class ``njit`` builds
 
 __all__ = ["PARALLEL_MIN_N", "COMPILE_SECONDS", "COMPILE_SECONDS_ONE_CORE", "COMPILE_SECONDS_VECTOR_TRUCK",
@@ -34,6 +35,10 @@ COMPILE_SECONDS_VECTOR_TRUCK = 15
 COMPILE_SECONDS_VECTOR_TRUCK_LITERAL = 90
 
 _announced = False
+
+#: Whether this numba knows its private ``_nrt`` option (:func:`kernel`'s ``nrt``); without it
+#: every kernel compiles with numba's default, reference-counted arrays.
+_HAS_NRT_OPTION = hasattr(CPUTargetOptions, "_nrt")
 
 #: Batches of at least this many envs run the threaded variant of a kernel (below it, the
 #: cost of waking the threads is not repaid).
@@ -134,7 +139,8 @@ def kernel(*, python: bool = False, **flags):
     it from Python raises ``TypeError`` naming it.
 
     ``nrt=False`` (with ``python=True``): the entry unboxes its array arguments without numba's
-    reference-counted memory records (NRT meminfos; numba's private ``_nrt`` option). A call
+    reference-counted memory records (NRT meminfos; numba's private ``_nrt`` option, ignored by a
+    numba without it). A call
     with nine arrays then allocates and frees no record per array, and the views taken of them
     inside carry none, so no callee counts references to them with atomic instructions (0.34 µs
     of the single TruckSeat env's 3.2 µs compiled step). The function must not allocate an array
@@ -146,9 +152,10 @@ def kernel(*, python: bool = False, **flags):
     nrt = flags.pop("nrt", True)
     if not (nrt or python):
         raise ValueError("nrt=False applies to kernels called from Python (python=True)")
-    # set on every kernel: a function that leaves it unset inherits its first caller's setting
-    # (numba's ConfigStack), and numba's cache would hand that compile to every later caller
-    flags["_nrt"] = bool(nrt)
+    if _HAS_NRT_OPTION:
+        # set on every kernel: a function that leaves it unset inherits its first caller's setting
+        # (numba's ConfigStack), and numba's cache would hand that compile to every later caller
+        flags["_nrt"] = bool(nrt)
     if python:
         if llvm_inline:
             raise ValueError("llvm_inline applies to compiled-only kernels (python=False)")
