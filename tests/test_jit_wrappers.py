@@ -172,15 +172,15 @@ def _check_nrt_counts(env: dict) -> None:
     assert len(rows) == len(NRT_IDS), out.stdout + out.stderr
     for env_id, n, allocated, freed in rows:
         assert int(allocated) == int(freed), (env_id, n, allocated, freed)  # nothing leaks or is freed early
-        if n in ("None", "2") and env_id != "SeatEnv/TruckSeatRoad-v0":
+        if n in ("None", "2"):
             assert int(allocated) == 0, (env_id, n, allocated)
 
 
 def test_the_single_env_steps_allocate_no_nrt_record():
     """The single env's step entries unbox their nine arrays without NRT records
     (``kernel(nrt=False)``): a step allocates none (with records, nine a step). A vector env
-    with records frees every one it allocates, also after the single envs ran in its process
-    (the road's knot kernel allocates its interpolation arrays, so TruckSeatRoad counts some).
+    with records frees every one it allocates, also after the single envs ran in its process.
+    The road and bump tasks' knot kernels, called from Python every period, allocate none either.
     Counted by numba's NRT statistics, which must be switched on at start-up."""
     for model, literal in (("truck", False), ("truck", True), ("seat_only", False)):
         assert _shell.step_kernel(model, 1, literal).targetoptions.get("_nrt") is False, (model, literal)

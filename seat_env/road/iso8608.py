@@ -89,14 +89,40 @@ def isotropic_coherence(n: np.ndarray, track_width: float, waviness: float = 2.0
     return np.where(a > 0, np.nan_to_num(g, nan=0.0), 1.0)
 
 
+@kernel(error_model="numpy")
+def _catmull_rom_at(flat, base, u, dx):
+    """Catmull-Rom value and slope ``(z, dz/dx)`` at the fraction ``u`` of the cell whose
+    stencil's first node (``x_{i-1}``) is ``flat[base]``: tangents ``m1 = (p2 − p0)/2``,
+    ``m2 = (p3 − p1)/2`` and the cubic Hermite basis in ``u``."""
+    u2 = u * u
+    u3 = u2 * u
+    p0 = np.float64(flat[base])
+    p1 = np.float64(flat[base + 1])
+    p2 = np.float64(flat[base + 2])
+    p3 = np.float64(flat[base + 3])
+    m1 = 0.5 * (p2 - p0)
+    m2 = 0.5 * (p3 - p1)
+    z = (2 * u3 - 3 * u2 + 1) * p1 + (u3 - 2 * u2 + u) * m1 + (-2 * u3 + 3 * u2) * p2 + (u3 - u2) * m2
+    dz = ((6 * u2 - 6 * u) * (p1 - p2) + (3 * u2 - 4 * u + 1) * m1 + (3 * u2 - 2 * u) * m2) / dx
+    return z, dz
+
+
+@kernel(error_model="numpy")
+def _cell(x, dx, n_cells):
+    """``(i, u)``: the cell of distance ``x`` [m] from x = 0 (nodes at ``(i − 1)·dx``) and the
+    fraction of it, with the position clamped to ``[0, n_cells]`` cells whatever ``x`` is (NaN
+    included), so a stencil starting at node ``i`` stays inside the buffer by construction."""
+    s = min(x / dx, float(n_cells)) if x > 0.0 else 0.0
+    i = int(math.floor(s))
+    return i, s - i
+
+
 @kernel(python=True)
 def _catmull_rom(flat, offsets, x, dx, n_cells):
     """Catmull-Rom value and slope ``(z, dz/dx)`` at distances ``x`` (M,) [m], each (tracks, M).
 
     Track ``k`` starts at ``flat[offsets[k, j]]`` for column ``j`` (``offsets`` (tracks, M), or
-    (tracks, 1) for one env at every ``x``). Nodes sit at ``(i − 1)·dx``; tangents
-    ``m1 = (p2 − p0)/2``, ``m2 = (p3 − p1)/2`` and the cubic Hermite basis in the cell fraction
-    ``u``. Compiled: the environments sample the road every control period.
+    (tracks, 1) for one env at every ``x``); :func:`_catmull_rom_at` in each cell.
     """
     m = offsets.shape[0]
     cols = x.shape[0]
@@ -104,29 +130,15 @@ def _catmull_rom(flat, offsets, x, dx, n_cells):
     z = np.empty((m, cols))
     dz = np.empty((m, cols))
     for j in range(cols):
-        xj = x[j]
-        # position in cells from x = 0, in [0, n_cells] whatever x is (NaN included), so the
-        # stencil below stays inside the buffer by construction
-        s = min(xj / dx, float(n_cells)) if xj > 0.0 else 0.0
-        i = int(math.floor(s))
-        u = s - i
-        u2 = u * u
-        u3 = u2 * u
+        i, u = _cell(x[j], dx, n_cells)
         for k in range(m):
-            base = offsets[k, 0 if one else j] + i  # the stencil's first node (x_{i-1})
-            p0 = np.float64(flat[base])
-            p1 = np.float64(flat[base + 1])
-            p2 = np.float64(flat[base + 2])
-            p3 = np.float64(flat[base + 3])
-            m1 = 0.5 * (p2 - p0)
-            m2 = 0.5 * (p3 - p1)
-            z[k, j] = ((2 * u3 - 3 * u2 + 1) * p1 + (u3 - 2 * u2 + u) * m1
-                       + (-2 * u3 + 3 * u2) * p2 + (u3 - u2) * m2)
-            dz[k, j] = ((6 * u2 - 6 * u) * (p1 - p2) + (3 * u2 - 4 * u + 1) * m1 + (3 * u2 - 2 * u) * m2) / dx
+            z[k, j], dz[k, j] = _catmull_rom_at(flat, offsets[k, 0 if one else j] + i, u, dx)
     return z, dz
 
 
-@kernel(python=True)
+# allocates nothing, so it takes its arrays without NRT records (seat_env._jit.kernel): the
+# environments sample the road every control period
+@kernel(python=True, nrt=False, error_model="numpy")
 def _road_knots(flat, offsets, t, speed, dx, n_cells, t_max, out):
     """Rows ``(z_L, z_R, ż_L, ż_R)`` of ``out`` at times ``t`` (N,): the profile at ``x = speed·t``.
 
@@ -137,15 +149,13 @@ def _road_knots(flat, offsets, t, speed, dx, n_cells, t_max, out):
     for j in range(n):
         if not (-np.inf < t[j] <= t_max):  # NaN fails both comparisons
             return False
-    x = np.empty(n)
     for j in range(n):
-        x[j] = speed * t[j]
-    z, dz_dx = _catmull_rom(flat, offsets, x, dx, n_cells)
-    for j in range(n):
+        i, u = _cell(speed * t[j], dx, n_cells)
         before = t[j] < 0.0
         for k in range(2):
-            out[k, j] = 0.0 if before else z[k, j]
-            out[2 + k, j] = 0.0 if before else dz_dx[k, j] * speed
+            z, dz_dx = _catmull_rom_at(flat, offsets[k, j] + i, u, dx)
+            out[k, j] = 0.0 if before else z
+            out[2 + k, j] = 0.0 if before else dz_dx * speed
     return True
 
 
