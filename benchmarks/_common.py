@@ -62,12 +62,15 @@ def best_rate(fn, calls: int, repeats: int, target_s: float) -> float:
     return best
 
 
-def parse_args(doc: str, quick: tuple[int, float], full: tuple[int, float]):
-    """``(args, repeats, target_s)`` from the command line (``--quick``), ``doc`` its help."""
+def parse_args(doc: str, quick: tuple[int, float], full: tuple[int, float], add_arguments=None):
+    """``(args, repeats, target_s)`` from the command line (``--quick``), ``doc`` its help;
+    ``add_arguments(parser)`` adds a script's own options."""
     import argparse
 
     ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short run (< 30 s)")
+    if add_arguments is not None:
+        add_arguments(ap)
     args = ap.parse_args()
     repeats, target = quick if args.quick else full
     return args, repeats, target

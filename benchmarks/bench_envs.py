@@ -9,9 +9,12 @@ CartPole: push right), resetting when an episode ends. Anchors measured in the s
   (both autoreset themselves).
 
 Every figure is the best of a few repeats after a warm-up (numba compiles on first call).
+``--runs K`` measures everything K times and judges the goals by the median ratio of the runs
+(issue 13 asks for "the median of several runs in one session").
 
-    python benchmarks/bench_envs.py           # ~1-2 min
-    python benchmarks/bench_envs.py --quick   # < 30 s
+    python benchmarks/bench_envs.py                    # ~1-2 min
+    python benchmarks/bench_envs.py --quick            # < 30 s
+    python benchmarks/bench_envs.py --quick --runs 3   # the goals by the median of three runs
 """
 
 from __future__ import annotations
@@ -65,32 +68,17 @@ SINGLE_IDS = ("SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeat
 
 
 # --------------------------------------------------------------------------- main
-def main() -> None:
-    args, repeats, target = parse_args(__doc__, quick=(3, 0.3), full=(5, 1.5))
+#: The goals the summary judges: ``(what, row label, floor)``.
+GOALS = (("TruckSeat single env >= 2× CartPole", "gym.make(TruckSeat-v1)", 2.0),
+         ("TruckSeat single env >= 1.5× CartPole (issue 13's floor)", "gym.make(TruckSeat-v1)", 1.5),
+         ("PaperSeat single env >= 2× CartPole", "gym.make(PaperSeat-v1)", 2.0),
+         ("TruckSeat N=4096 >= 0.25× CartPole vector env (issue 13's floor)", "make_vec(TruckSeat, 4096)", 0.25))
 
-    import seat_env  # noqa: F401  (registers SeatEnv/*)
 
-    print_header("seat_env environment benchmark", args.quick, repeats, target)
-    t_start = time.perf_counter()
-
+def measure(repeats: int, target: float) -> dict[str, float]:
+    """One run: prints its tables and returns ``{row label: ratio to its CartPole anchor}``."""
     seat_action = np.zeros(1, dtype=np.float32)
     cart_action = 1
-
-    # warm-up: numba compiles / loads its cache on the first env step of each size
-    t0 = time.perf_counter()
-    for env_id in SINGLE_IDS:
-        fn, env, _ = single_stepper(env_id, seat_action)
-        for _ in range(20):
-            fn()
-        env.close()
-    for n in VECTOR_NS:
-        fn, env = vector_stepper("SeatEnv/TruckSeat-v1", n, seat_action)
-        for _ in range(5):
-            fn()
-        env.close()
-    print(f"warm-up (numba compile / cache load): {time.perf_counter() - t0:.1f} s")
-    print()
-
     results = []   # (label, N, calls/s, anchor label, anchor calls/s, note)
 
     fn, env, cnt = single_stepper("CartPole-v1", cart_action)
@@ -140,16 +128,52 @@ def main() -> None:
     print("  (× CartPole = env-steps/s over the CartPole anchor with the same N and wrappers:")
     print("   gym.make for N=1, make_vec(..., vectorization_mode='vector_entry_point') for N>1)")
     print()
+    return ratio
 
-    r1 = ratio["gym.make(TruckSeat-v1)"]
-    rp = ratio["gym.make(PaperSeat-v1)"]
-    r4k = ratio["make_vec(TruckSeat, 4096)"]
-    print("Goals (the environments issue's 2×; issue 13's floors 1.5× and 0.25×):")
-    print(f"  TruckSeat single env >= 2× CartPole          : {r1:.2f}× -> {'met' if r1 >= 2 else 'NOT met'}")
-    print(f"  TruckSeat single env >= 1.5× CartPole        : {r1:.2f}× -> {'met' if r1 >= 1.5 else 'NOT met'}")
-    print(f"  PaperSeat single env >= 2× CartPole          : {rp:.2f}× -> {'met' if rp >= 2 else 'NOT met'}")
-    print(f"  TruckSeat N=4096 >= 0.25× CartPole vector env : {r4k:.2f}× -> "
-          f"{'met' if r4k >= 0.25 else 'NOT met'}")
+
+def main() -> None:
+    def add_runs(ap) -> None:
+        ap.add_argument("--runs", type=int, default=1, metavar="K",
+                        help="measure K times; judge the goals by the median ratio (default 1)")
+
+    args, repeats, target = parse_args(__doc__, quick=(3, 0.3), full=(5, 1.5), add_arguments=add_runs)
+    if args.runs < 1:
+        raise SystemExit(f"--runs must be >= 1, got {args.runs}")
+
+    import seat_env  # noqa: F401  (registers SeatEnv/*)
+
+    print_header("seat_env environment benchmark", args.quick, repeats, target)
+    t_start = time.perf_counter()
+    seat_action = np.zeros(1, dtype=np.float32)
+
+    # warm-up: numba compiles / loads its cache on the first env step of each size
+    t0 = time.perf_counter()
+    for env_id in SINGLE_IDS:
+        fn, env, _ = single_stepper(env_id, seat_action)
+        for _ in range(20):
+            fn()
+        env.close()
+    for n in VECTOR_NS:
+        fn, env = vector_stepper("SeatEnv/TruckSeat-v1", n, seat_action)
+        for _ in range(5):
+            fn()
+        env.close()
+    print(f"warm-up (numba compile / cache load): {time.perf_counter() - t0:.1f} s")
+    print()
+
+    runs = []
+    for k in range(args.runs):
+        if args.runs > 1:
+            print(f"=== run {k + 1} of {args.runs}")
+        runs.append(measure(repeats, target))
+
+    summary = "the median of " + f"{args.runs} runs" if args.runs > 1 else "one run"
+    print(f"Goals ({summary}; the environments issue's 2×, issue 13's floors 1.5× and 0.25×):")
+    for what, label, floor in GOALS:
+        values = [r[label] for r in runs]
+        med = float(np.median(values))
+        spread = f"  [{min(values):.2f}–{max(values):.2f}]" if len(values) > 1 else ""
+        print(f"  {what:<66}: {med:.2f}×{spread} -> {'met' if med >= floor else 'NOT met'}")
     print()
     print_footer(t_start)
 
