@@ -73,3 +73,14 @@ def test_shipped_report_is_what_its_results_file_gives(folder, tmp_path):
 
 def test_the_shipped_results_folders_are_found():
     assert {p.name for p in SHIPPED} >= {"short", "residual_variants", "residual_standard"}
+
+
+def test_the_wall_time_column_leaves_out_incomplete_times():
+    """A resumed trial whose earlier training time is unknown (``wall_time_complete`` False) is
+    left out of the report's mean wall time; results from before the field count as complete."""
+    from train import report
+
+    recs = [{"wall_time_s": 10.0, "wall_time_complete": True}, {"wall_time_s": 1.0, "wall_time_complete": False},
+            {"wall_time_s": 30.0}]
+    assert report._mean_wall_time(recs) == "20"
+    assert report._mean_wall_time(recs[1:2]) == "—"

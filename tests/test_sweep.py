@@ -90,6 +90,7 @@ def test_smoke_sweep_resumes_and_reports(tmp_path):
         assert r["status"] == "ok" and r["budget"] == 2000 and r["split"] == "test"
         assert r["score"] > 0 and set(r["ratios"]) == {"tracking_rms", "chattering_energy", "peak_force", "awk_rms"}
         assert {"seat_env", "torch"} <= set(r["versions"]) and r["wall_time_s"] > 0
+        assert r["wall_time_complete"] is True  # resumed trials too: their earlier training is in the ledger
         assert set(r["metrics"]) == {"50 kg", "70 kg", "100 kg"}
     assert main(["report", str(out), "--resamples", "200"]) == 0
     text = (out / "report" / "report.md").read_text()
@@ -208,7 +209,9 @@ def test_eta_comes_from_each_methods_own_wall_times():
 
     timed = [trial("smc_qft", None, 0, None, 30.0), trial("ppo", 0, 300_000, wall=300.0),
              trial("ppo", 1, 300_000, wall=500.0), trial("ppo", 2, 50_000, wall=60.0),
-             trial("ppo", 3, 300_000, "conservative", 100.0)]
+             trial("ppo", 3, 300_000, "conservative", 100.0),
+             # a resumed trial whose earlier training time is unknown prices nothing
+             {**trial("ppo", 7, 300_000, wall=20.0), "wall_time_complete": False}]
     remaining = [trial("ppo", s, 300_000) for s in (4, 5, 6)] + [trial("sac", 0, 300_000), trial("smc_qft", None, 0, None)]
     seconds, untimed = sweep.remaining_seconds(timed, remaining, workers=2)
     assert seconds == pytest.approx((3 * 400.0 + 30.0) / 2)  # the 50k and the variant's runs price nothing here

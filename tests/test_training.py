@@ -144,6 +144,30 @@ def test_resume_continues_timesteps(tmp_path):
         _train(out, steps=768, seed=1)
 
 
+def test_a_resumed_run_s_wall_time_counts_every_attempt(tmp_path):
+    """best_model.json's ``wall_time_s`` is the run's training over all its attempts: the ledger's
+    seconds up to the checkpoint the run resumed from plus the last attempt's; unknown (None) when
+    the ledger has no entry for that checkpoint."""
+    out = tmp_path / "run"
+    _train(out, steps=256, checkpoint={"freq": 128})
+    first = json.loads((out / "best_model.json").read_text())
+    ledger = json.loads((out / training.WALL_TIME_LEDGER).read_text())
+    assert set(ledger) == {"128", "256"} and 0 < ledger["128"] < ledger["256"]
+    assert first["wall_time_s"] == first["wall_time_s_last_run"] > 0  # one attempt
+    _train(out, steps=512, checkpoint={"freq": 128})
+    meta = json.loads((out / "best_model.json").read_text())
+    ledger = json.loads((out / training.WALL_TIME_LEDGER).read_text())
+    assert set(ledger) == {"128", "256", "384", "512"}
+    earlier = meta["wall_time_s"] - meta["wall_time_s_last_run"]
+    assert earlier == pytest.approx(ledger["256"], rel=1e-9)  # the first attempt, up to its checkpoint
+    assert ledger["512"] > ledger["384"] > ledger["256"]
+    (out / training.WALL_TIME_LEDGER).unlink()  # a run from before the ledger
+    _train(out, steps=640, checkpoint={"freq": 128})
+    meta = json.loads((out / "best_model.json").read_text())
+    assert meta["wall_time_s"] is None and meta["wall_time_s_last_run"] > 0
+    assert not (out / training.WALL_TIME_LEDGER).exists()  # an unknown total is not recorded
+
+
 def test_saved_residual_model_loads_and_is_deterministic(tmp_path):
     from train.evaluate import evaluate
 

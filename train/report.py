@@ -68,6 +68,13 @@ def _fmt(v: float, digits: int = 3) -> str:
     return "—" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
 
 
+def _mean_wall_time(recs: Sequence[Mapping[str, Any]]) -> str:
+    """The mean ``wall_time_s`` of the trials whose time is complete (not a resumed trial whose
+    earlier training time is unknown, ``wall_time_complete`` False); ``—`` if none is."""
+    walls = [float(r["wall_time_s"]) for r in recs if r.get("wall_time_complete", True)]
+    return _fmt(float(np.mean(walls)) if walls else None)
+
+
 def _ci(t: Sequence[float]) -> str:
     p, lo, hi = t
     return f"{_fmt(p)} [{_fmt(lo)}, {_fmt(hi)}]"
@@ -129,7 +136,7 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
                 ratios.append(float(np.exp(np.mean(np.log(v)))) if np.all(np.isfinite(v)) and np.all(v > 0) else math.inf)
             rows.append((est[0], f"| {a} | {len(recs)} | {_ci(est)} | " + " | ".join(_fmt(x) for x in ratios)
                          + f" | {sum(better_on_all(r) for r in recs)} of {len(recs)}"
-                         + f" | {sum(bool(r['failed']) for r in recs)} | {_fmt(np.mean([r['wall_time_s'] for r in recs]))} |"))
+                         + f" | {sum(bool(r['failed']) for r in recs)} | {_mean_wall_time(recs)} |"))
         lines += [row for _, row in sorted(rows, key=lambda x: -x[0])]
     if errors:
         lines += ["", "## Trials that errored", ""] + [f"* `{r['trial']}`: {r.get('error')}" for r in errors]

@@ -25,7 +25,10 @@ reuses a trial's worker for the next trial (torch, SB3 and the compiled kernels 
 Results go to
 ``DIR/results.jsonl``, one line per trial, written on the driver as trials end: ``trial``,
 ``status`` (``ok`` / ``error``), ``algorithm``, ``variant``, ``task``, ``env_id``, ``seed``, ``budget``,
-``split``, ``config`` (overrides), ``versions``, ``wall_time_s``, ``score``, ``log_score``, ``ratios``,
+``split``, ``config`` (overrides), ``versions``, ``wall_time_s`` (training over all the trial's
+attempts, up to the checkpoint each resumed from, plus the last attempt's evaluation),
+``wall_time_complete`` (False where a resumed trial's earlier training time is unknown: a
+checkpoint from before the ledger ``train.training.WALL_TIME_LEDGER``), ``score``, ``log_score``, ``ratios``,
 ``failed``, ``return``, ``metrics`` (per cell: every episode metric's mean), ``error``.
 
 Re-running the same command resumes: trials with an ``ok`` line are skipped, the others run again
@@ -270,6 +273,7 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
     t0 = time.perf_counter()
     task = trial["task"]
     env_id = protocol.task_id(task)
+    earlier = 0.0
     if trial["kind"] == "reference":
         policy, algo = trial["algorithm"], None
     else:
@@ -280,13 +284,20 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
                      total_timesteps=int(trial["budget"]), out_dir=run_dir, overrides=trial["overrides"],
                      progress=False, verbose=0)
         policy, algo = f"sb3:{best}", trial["sb3_algo"].upper()
+        # a resumed trial's training before this attempt (up to the checkpoint it resumed from)
+        meta = json.loads(best.with_suffix(".json").read_text())
+        if meta.get("wall_time_s") is None:
+            earlier = None
+        else:
+            earlier = float(meta["wall_time_s"]) - float(meta["wall_time_s_last_run"])
     records = protocol.evaluate_task(task, policy, split, algo=algo, policy_name=trial["trial"],
                                      env_kwargs=eval_env_kwargs)
     sc = protocol.task_score(records, cell_means_of(reference))
     return {"trial": trial["trial"], "algorithm": trial["algorithm"], "variant": trial["variant"], "task": task,
             "env_id": env_id, "seed": trial["seed"], "budget": trial["budget"], "split": split,
             "config": trial.get("overrides") or {}, "eval_env_kwargs": dict(eval_env_kwargs),
-            "versions": _versions(), "wall_time_s": time.perf_counter() - t0, **sc,
+            "versions": _versions(), "wall_time_s": (earlier or 0.0) + time.perf_counter() - t0,
+            "wall_time_complete": earlier is not None, **sc,
             "metrics": _cell_metric_means(records), "episodes": len(records)}
 
 
@@ -424,12 +435,13 @@ def remaining_seconds(timed: Sequence[Mapping[str, Any]], remaining: Sequence[Ma
                       workers: int) -> tuple[float, int]:
     """``(seconds, untimed)``: the wall time the ``remaining`` trials should take on ``workers``
     workers, each estimated by the mean ``wall_time_s`` of the ``timed`` results of its algorithm
+    (those whose time is complete, ``wall_time_complete``)
     (label and variant) and budget, and how many remaining trials have no such result yet and are
     left out of the estimate. A sweep's trials differ in cost by 100× (a reference policy against
     SAC at the standard tier), so an average over all trials would say little."""
     walls: dict[tuple[str, Any], list[float]] = {}
     for rec in timed:
-        if rec.get("wall_time_s") is not None:
+        if rec.get("wall_time_s") is not None and rec.get("wall_time_complete", True):
             walls.setdefault((algorithm_label(rec), rec.get("budget")), []).append(float(rec["wall_time_s"]))
     seconds, untimed = 0.0, 0
     for t in remaining:

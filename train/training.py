@@ -13,7 +13,9 @@ folder holds::
     versions.json          python, seat_env, stable_baselines3, torch, gymnasium, numpy
     best_model.zip         best model of the periodic evaluation (EvalCallback)
     best_model_vecnormalize.npz   its normalisation statistics (when normalising; plain arrays)
-    best_model.json        how to rebuild the policy (decimation, residual, normalisation)
+    best_model.json        how to rebuild the policy (decimation, residual, normalisation), and
+                           the training wall time over all attempts (wall_time_s) and of the last
+    wall_time.json         training seconds up to each checkpoint, over all attempts
     final_model.zip (+ final_model_vecnormalize.npz)
     checkpoints/model_<steps>_steps.zip (+ model_vecnormalize_<steps>_steps.npz, replay buffer)
     eval/evaluations.npz   evaluation history;  baseline_reference.json  smc_qft on the eval seeds
@@ -60,7 +62,7 @@ from .overrides import apply_overrides, parse_overrides
 
 __all__ = ["train", "main", "DEFAULTS", "load_config", "merge_config", "apply_overrides", "parse_overrides",
            "default_config_path", "build_vec_env", "latest_checkpoint", "checkpoints", "baseline_reference",
-           "TRAIN_SEED_STRIDE", "EVAL_SEED_MIN", "EVAL_SEED_MAX"]
+           "TRAIN_SEED_STRIDE", "EVAL_SEED_MIN", "EVAL_SEED_MAX", "WALL_TIME_LEDGER"]
 
 ALGOS = ("ppo", "sac", "td3")
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
@@ -288,9 +290,51 @@ def _replay_buffer_path(checkpoint: Path, steps: int) -> Path:
     return checkpoint.with_name(f"model_replay_buffer_{steps}_steps.pkl")
 
 
-def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool) -> None:
-    """``checkpoints/model_<n>_steps.zip`` written last, after its statistics and replay buffer;
-    then the replay buffers of all but the newest :data:`KEEP_REPLAY_BUFFERS` checkpoints are removed."""
+#: ``{steps: seconds}``: a run's training wall time up to each of its checkpoints, summed over
+#: the attempts that produced it (an interrupted run resumes from a checkpoint, so the work after
+#: that checkpoint is done again and counted once).
+WALL_TIME_LEDGER = "wall_time.json"
+
+
+class _TrainingClock:
+    """A run's training wall time across its attempts: the seconds up to the checkpoint this
+    attempt resumed from (from :data:`WALL_TIME_LEDGER`) plus this attempt's own.
+
+    ``resumed_steps`` None: a fresh run (the ledger starts empty). A resumed run whose checkpoint
+    has no entry (a run from before the ledger) has an unknown total: :meth:`total` is None.
+    """
+
+    def __init__(self, out: Path, resumed_steps: int | None):
+        self.path = out / WALL_TIME_LEDGER
+        self.ledger: dict[str, float] = {}
+        if resumed_steps is not None and self.path.exists():
+            try:
+                self.ledger = {str(k): float(v) for k, v in json.loads(self.path.read_text()).items()}
+            except (ValueError, TypeError, AttributeError):  # unreadable: the total is unknown
+                self.ledger = {}
+        self.prior = 0.0 if resumed_steps is None else self.ledger.get(str(resumed_steps))
+        self.t0 = time.time()
+
+    def attempt(self) -> float:
+        """Seconds of this attempt so far."""
+        return time.time() - self.t0
+
+    def total(self) -> float | None:
+        """Seconds of the run so far over all its attempts (None: unknown)."""
+        return None if self.prior is None else self.prior + self.attempt()
+
+    def record(self, steps: int) -> None:
+        """Enter the total at checkpoint ``steps`` in the ledger (atomically); nothing when unknown."""
+        total = self.total()
+        if total is not None:
+            self.ledger[str(int(steps))] = total
+            atomic_write_text(self.path, json.dumps(self.ledger))
+
+
+def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool, clock: _TrainingClock | None = None) -> None:
+    """``checkpoints/model_<n>_steps.zip`` written last, after its statistics, replay buffer and
+    entry in the wall-time ledger (``clock``); then the replay buffers of all but the newest
+    :data:`KEEP_REPLAY_BUFFERS` checkpoints are removed."""
     d = out / "checkpoints"
     n = model.num_timesteps
     zip_path = d / f"model_{n}_steps.zip"
@@ -299,12 +343,15 @@ def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool) -> None:
         save_obs_normalizer(vn, d / f"model_vecnormalize_{n}_steps.npz")
     if save_replay_buffer and hasattr(model, "save_replay_buffer"):
         atomic_save(_replay_buffer_path(zip_path, n), model.save_replay_buffer)
+    if clock is not None:
+        clock.record(n)
     atomic_save(zip_path, model.save)
     for path, steps in checkpoints(out)[KEEP_REPLAY_BUFFERS:]:
         _replay_buffer_path(path, steps).unlink(missing_ok=True)
 
 
-def _callbacks(out: Path, cfg: Mapping[str, Any], eval_env: Any, n_envs: int, progress: bool, best_so_far: float):
+def _callbacks(out: Path, cfg: Mapping[str, Any], eval_env: Any, n_envs: int, progress: bool, best_so_far: float,
+               clock: _TrainingClock):
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
     class SaveBest(BaseCallback):
@@ -326,7 +373,7 @@ def _callbacks(out: Path, cfg: Mapping[str, Any], eval_env: Any, n_envs: int, pr
 
         def _on_step(self) -> bool:
             if self.n_calls % self.freq == 0:
-                _save_checkpoint(self.model, out, self.save_replay_buffer)
+                _save_checkpoint(self.model, out, self.save_replay_buffer, clock)
             return True
 
     class Progress(BaseCallback):
@@ -474,15 +521,20 @@ def _resume_model(algo: str, cfg: Mapping[str, Any], venv: Any, out: Path, seed:
     return None
 
 
-def _finish_run(model: Any, out: Path, algo: str, env_id: str, cfg: Mapping[str, Any], seed: int, wall: float) -> Path:
-    """final_model, the last checkpoint, best_model (the final one when no evaluation ran) and best_model.json."""
+def _finish_run(model: Any, out: Path, algo: str, env_id: str, cfg: Mapping[str, Any], seed: int,
+                clock: _TrainingClock) -> Path:
+    """final_model, the last checkpoint, best_model (the final one when no evaluation ran) and
+    best_model.json (with the run's training wall time: ``wall_time_s`` over all its attempts,
+    None when unknown, and ``wall_time_s_last_run``, this attempt's)."""
     _save_model(model, out / "final_model.zip")
-    _save_checkpoint(model, out, bool(cfg["checkpoint"].get("save_replay_buffer")))
+    _save_checkpoint(model, out, bool(cfg["checkpoint"].get("save_replay_buffer")), clock)
     best = out / "best_model.zip"
     if not best.exists():
         _save_model(model, best)
     meta = policy_meta(algo, env_id, cfg)
-    meta.update({"num_timesteps": int(model.num_timesteps), "seed": int(seed), "wall_time_s_last_run": wall})
+    attempt = clock.attempt()
+    meta.update({"num_timesteps": int(model.num_timesteps), "seed": int(seed),
+                 "wall_time_s": None if clock.prior is None else clock.prior + attempt, "wall_time_s_last_run": attempt})
     if (out / "best.json").exists():
         best_rec = json.loads((out / "best.json").read_text())
         meta["best_mean_reward"] = best_rec["best_mean_reward"]
@@ -530,16 +582,16 @@ def train(algo: str, env_id: str, config: Mapping[str, Any] | None = None, seed:
     best_so_far = -math.inf
     if resumed and (out / "best.json").exists():
         best_so_far = float(json.loads((out / "best.json").read_text())["best_mean_reward"])
-    callbacks = _callbacks(out, cfg, eval_env, int(cfg["num_envs"]), progress, best_so_far)
+    clock = _TrainingClock(out, int(model.num_timesteps) if resumed else None)
+    callbacks = _callbacks(out, cfg, eval_env, int(cfg["num_envs"]), progress, best_so_far, clock)
     remaining = int(cfg["total_timesteps"]) - int(model.num_timesteps)
-    t0 = time.time()
     try:
         if remaining > 0:
             model.learn(remaining, callback=callbacks, reset_num_timesteps=not resumed, progress_bar=False)
     except KeyboardInterrupt:
-        _save_checkpoint(model, out, bool(cfg["checkpoint"].get("save_replay_buffer")))
+        _save_checkpoint(model, out, bool(cfg["checkpoint"].get("save_replay_buffer")), clock)
         raise
-    best = _finish_run(model, out, algo, env_id, cfg, seed, time.time() - t0)
+    best = _finish_run(model, out, algo, env_id, cfg, seed, clock)
     model.get_env().close()
     eval_env.close()
     return best
