@@ -435,9 +435,8 @@ def remaining_seconds(timed: Sequence[Mapping[str, Any]], remaining: Sequence[Ma
                       workers: int) -> tuple[float, int]:
     """``(seconds, untimed)``: the wall time the ``remaining`` trials should take on ``workers``
     workers, each estimated by the mean ``wall_time_s`` of the ``timed`` results of its algorithm
-    (those whose time is complete, ``wall_time_complete``)
-    (label and variant) and budget, and how many remaining trials have no such result yet and are
-    left out of the estimate. A sweep's trials differ in cost by 100× (a reference policy against
+    (label and variant) and budget whose time is complete (``wall_time_complete``), and how many
+    remaining trials have no such result yet and are left out of the estimate. A sweep's trials differ in cost by 100× (a reference policy against
     SAC at the standard tier), so an average over all trials would say little."""
     walls: dict[tuple[str, Any], list[float]] = {}
     for rec in timed:

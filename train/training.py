@@ -14,7 +14,8 @@ folder holds::
     best_model.zip         best model of the periodic evaluation (EvalCallback)
     best_model_vecnormalize.npz   its normalisation statistics (when normalising; plain arrays)
     best_model.json        how to rebuild the policy (decimation, residual, normalisation), and
-                           the training wall time over all attempts (wall_time_s) and of the last
+                           the training wall time over all attempts (wall_time_s) and of the
+                           last one (wall_time_s_last_run)
     wall_time.json         training seconds up to each checkpoint, over all attempts
     final_model.zip (+ final_model_vecnormalize.npz)
     checkpoints/model_<steps>_steps.zip (+ model_vecnormalize_<steps>_steps.npz, replay buffer)
