@@ -320,9 +320,12 @@ class _TrainingClock:
         """Seconds of this attempt so far."""
         return time.time() - self.t0
 
-    def total(self) -> float | None:
-        """Seconds of the run so far over all its attempts (None: unknown)."""
-        return None if self.prior is None else self.prior + self.attempt()
+    def total(self, attempt: float | None = None) -> float | None:
+        """Seconds of the run over all its attempts (None: unknown), this attempt's taken as
+        ``attempt`` (default: so far)."""
+        if self.prior is None:
+            return None
+        return self.prior + (self.attempt() if attempt is None else attempt)
 
     def record(self, steps: int) -> None:
         """Enter the total at checkpoint ``steps`` in the ledger (atomically); nothing when unknown."""
@@ -332,7 +335,7 @@ class _TrainingClock:
             atomic_write_text(self.path, json.dumps(self.ledger))
 
 
-def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool, clock: _TrainingClock | None = None) -> None:
+def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool, clock: _TrainingClock) -> None:
     """``checkpoints/model_<n>_steps.zip`` written last, after its statistics, replay buffer and
     entry in the wall-time ledger (``clock``); then the replay buffers of all but the newest
     :data:`KEEP_REPLAY_BUFFERS` checkpoints are removed."""
@@ -344,8 +347,7 @@ def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool, clock: _Tr
         save_obs_normalizer(vn, d / f"model_vecnormalize_{n}_steps.npz")
     if save_replay_buffer and hasattr(model, "save_replay_buffer"):
         atomic_save(_replay_buffer_path(zip_path, n), model.save_replay_buffer)
-    if clock is not None:
-        clock.record(n)
+    clock.record(n)
     atomic_save(zip_path, model.save)
     for path, steps in checkpoints(out)[KEEP_REPLAY_BUFFERS:]:
         _replay_buffer_path(path, steps).unlink(missing_ok=True)
@@ -535,7 +537,7 @@ def _finish_run(model: Any, out: Path, algo: str, env_id: str, cfg: Mapping[str,
     meta = policy_meta(algo, env_id, cfg)
     attempt = clock.attempt()
     meta.update({"num_timesteps": int(model.num_timesteps), "seed": int(seed),
-                 "wall_time_s": None if clock.prior is None else clock.prior + attempt, "wall_time_s_last_run": attempt})
+                 "wall_time_s": clock.total(attempt), "wall_time_s_last_run": attempt})
     if (out / "best.json").exists():
         best_rec = json.loads((out / "best.json").read_text())
         meta["best_mean_reward"] = best_rec["best_mean_reward"]
