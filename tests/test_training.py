@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 pytest.importorskip("stable_baselines3")
-pytest.importorskip("yaml")
+yaml = pytest.importorskip("yaml")
 
 import baselines  # noqa: E402
 from seat_env.envs import TASK_IDS  # noqa: E402
@@ -453,3 +453,31 @@ def test_frame_stacked_zero_init_residual_is_smc_qft_and_policy_matches_wrappers
         moved += int(np.any(np.abs(res.last_action - res.last_baseline_action) > 1e-7))
         start = done
     assert moved > 0
+
+
+def test_added_keys_hold_their_defaults():
+    """Each key of ADDED_KEYS is in DEFAULTS with the value a run that predates it is resumed as."""
+    for key, value in training.ADDED_KEYS.items():
+        node = training.DEFAULTS
+        for part in key.split("."):
+            node = node[part]
+        assert node == value, key
+
+
+def test_a_run_checkpointed_before_an_added_key_resumes(tmp_path):
+    """A run whose config.yaml predates an ADDED_KEYS key (as one written before it existed) resumes;
+    the same run asking another value of that key is a different run."""
+    out = tmp_path / "run"
+    _train(out, steps=256)
+    record = yaml.safe_load((out / "config.yaml").read_text())
+    del record["config"]["residual"]["lowpass_hz"]
+    (out / "config.yaml").write_text(yaml.safe_dump(record, sort_keys=False))
+    with pytest.raises(ValueError, match="different run"):
+        _train(out, steps=512, residual={"lowpass_hz": 20.0})
+    _train(out, steps=512)
+    assert training.latest_checkpoint(out)[1] == 512
+    assert yaml.safe_load((out / "config.yaml").read_text())["config"]["residual"]["lowpass_hz"] == 0.0
+    record["config"]["eval"]["episodes"] = 3  # any other difference is still refused
+    (out / "config.yaml").write_text(yaml.safe_dump(record, sort_keys=False))
+    with pytest.raises(ValueError, match="different run"):
+        _train(out, steps=768)

@@ -95,6 +95,14 @@ DEFAULTS: dict[str, Any] = {
     "log_formats": ["csv", "tensorboard", "stdout"],
 }
 
+#: Keys added to DEFAULTS after runs had been checkpointed without them (dotted path: the value that
+#: makes a run behave as it did before the key existed, which is the key's default). A checkpointed
+#: run whose config.yaml lacks one of them resumes as if it held that value, so an upgrade of
+#: seat_env does not orphan a half-trained run; every other difference makes it a different run.
+ADDED_KEYS: dict[str, Any] = {
+    "residual.lowpass_hz": 0.0,  # 88f34ca; 0: no low-pass, the correction as before
+}
+
 
 # --------------------------------------------------------------------------- config
 def merge_config(base: Mapping[str, Any], over: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -425,6 +433,19 @@ def _run_config(algo: str, env_id: str, config: Mapping[str, Any] | None, seed: 
     return algo, env_id, task, cfg
 
 
+def _with_added_keys(record: Mapping[str, Any]) -> dict[str, Any]:
+    """A run record (config.yaml) with each of :data:`ADDED_KEYS` it predates set to its old-behaviour value."""
+    rec = copy.deepcopy(dict(record))
+    for key, value in ADDED_KEYS.items():
+        *parents, leaf = key.split(".")
+        node = rec.get("config")
+        for p in parents:
+            node = node.get(p) if isinstance(node, dict) else None
+        if isinstance(node, dict) and leaf not in node:
+            node[leaf] = value
+    return rec
+
+
 def _claim_out_dir(out: Path, run_record: Mapping[str, Any]) -> None:
     """Write config.yaml and versions.json; refuse a folder whose checkpoints belong to another run."""
     out.mkdir(parents=True, exist_ok=True)
@@ -436,7 +457,7 @@ def _claim_out_dir(out: Path, run_record: Mapping[str, Any]) -> None:
             cfg = {k: v for k, v in dict(rec.get("config") or {}).items() if k != "total_timesteps"}
             return {**{k: v for k, v in rec.items() if k != "config"}, "config": cfg}
 
-        if same_run(prev) != same_run(run_record):
+        if same_run(_with_added_keys(prev)) != same_run(run_record):
             raise ValueError(f"{out} holds a different run ({cfg_file}); use a new --out to start another")
     atomic_write_text(cfg_file, yaml.safe_dump(dict(run_record), sort_keys=False))
     atomic_write_text(out / "versions.json", json.dumps(_versions(), indent=1))
@@ -554,7 +575,8 @@ def train(algo: str, env_id: str, config: Mapping[str, Any] | None = None, seed:
 
     ``config`` is merged over :data:`DEFAULTS`, then ``overrides`` (dotted keys) are applied.
     An ``out_dir`` that already holds a checkpoint of the same run (same algo, env, seed and
-    config) is resumed from its newest readable checkpoint; a different run in it raises
+    config, a key of :data:`ADDED_KEYS` its config.yaml predates counting as that key's old
+    behaviour) is resumed from its newest readable checkpoint; a different run in it raises
     ``ValueError``.
     """
     import torch
