@@ -481,3 +481,33 @@ def test_a_run_checkpointed_before_an_added_key_resumes(tmp_path):
     (out / "config.yaml").write_text(yaml.safe_dump(record, sort_keys=False))
     with pytest.raises(ValueError, match="different run"):
         _train(out, steps=768)
+
+
+def test_source_revision_names_the_checkout_s_commit(tmp_path):
+    """versions.json's seat_env_source: the commit of a git checkout, +dirty once a tracked file
+    changes; None for a folder that is not a work tree's top (a wheel, even one inside a repository)."""
+    import shutil
+    import subprocess
+
+    if shutil.which("git") is None:
+        pytest.skip("git is not installed")
+    repo = tmp_path / "checkout"
+    (repo / "seat_env").mkdir(parents=True)
+    (repo / "seat_env" / "__init__.py").write_text("")
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@example.org",
+                               *args], check=True, capture_output=True, text=True).stdout.strip()
+
+    assert training.source_revision(repo) is None  # not yet a repository
+    git("init", "-q")
+    git("add", "seat_env/__init__.py")
+    git("commit", "-q", "-m", "first")
+    commit = git("rev-parse", "HEAD")
+    assert training.source_revision(repo) == commit
+    (repo / "untracked.txt").write_text("x")
+    assert training.source_revision(repo) == commit  # untracked files are not the package's source
+    (repo / "seat_env" / "__init__.py").write_text("x = 1\n")
+    assert training.source_revision(repo) == commit + "+dirty"
+    (repo / "site" / "pkgs").mkdir(parents=True)
+    assert training.source_revision(repo / "site" / "pkgs") is None

@@ -63,7 +63,8 @@ from .overrides import apply_overrides, parse_overrides
 
 __all__ = ["train", "main", "DEFAULTS", "load_config", "merge_config", "apply_overrides", "parse_overrides",
            "default_config_path", "build_vec_env", "latest_checkpoint", "checkpoints", "baseline_reference",
-           "TRAIN_SEED_STRIDE", "EVAL_SEED_MIN", "EVAL_SEED_MAX", "WALL_TIME_LEDGER"]
+           "TRAIN_SEED_STRIDE", "EVAL_SEED_MIN", "EVAL_SEED_MAX", "WALL_TIME_LEDGER", "ADDED_KEYS",
+           "source_revision"]
 
 ALGOS = ("ppo", "sac", "td3")
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
@@ -268,7 +269,39 @@ def latest_checkpoint(out_dir: str | Path) -> tuple[Path, int] | None:
     return found[0] if found else None
 
 
-def _versions() -> dict[str, str]:
+def source_revision(root: str | Path | None = None) -> str | None:
+    """The git commit of the checkout seat_env runs from (``+dirty`` when a tracked file differs from it).
+
+    ``root``: the folder holding the ``seat_env`` package (default: the imported one's). None when
+    that folder is not the top of a git work tree (an installed wheel) or git is not available:
+    ``seat_env``'s version number alone does not tell two commits of a development checkout apart.
+    """
+    import subprocess
+
+    if root is None:
+        import seat_env
+
+        root = Path(seat_env.__file__).resolve().parent.parent
+    root = Path(root).resolve()
+
+    def git(*args: str) -> str | None:
+        try:
+            done = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return done.stdout.strip() if done.returncode == 0 else None
+
+    top = git("rev-parse", "--show-toplevel")
+    if top is None or Path(top).resolve() != root:  # an install inside some other repository is not its source
+        return None
+    commit = git("rev-parse", "HEAD")
+    if commit is None:
+        return None
+    changed = git("status", "--porcelain", "--untracked-files=no")
+    return commit + ("+dirty" if changed else "")
+
+
+def _versions() -> dict[str, str | None]:
     import gymnasium
     import stable_baselines3
     import torch
@@ -276,6 +309,7 @@ def _versions() -> dict[str, str]:
     import seat_env
 
     return {"python": platform.python_version(), "seat_env": seat_env.__version__,
+            "seat_env_source": source_revision(),
             "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
             "gymnasium": gymnasium.__version__, "numpy": np.__version__, "platform": platform.platform()}
 
