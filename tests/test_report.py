@@ -55,6 +55,23 @@ def test_the_report_counts_the_trials_of_its_sweep_file_not_yet_run(tmp_path):
     assert report.not_yet_run(tmp_path, report.read_results(tmp_path)) == {}
 
 
+
+def test_the_report_says_which_code_and_libraries_its_trials_ran_on(tmp_path):
+    v = {"seat_env": "0.1.0", "stable_baselines3": "2.9.2", "torch": "2.13.0", "gymnasium": "1.4.0",
+         "numpy": "2.4.6", "python": "3.11.7"}
+    lines = [{**_line("smc_qft", "TruckSeat", None, 1.0, (1, 1, 1, 1)), "versions": v},
+             {**_line("ppo", "TruckSeat", 0, 0.5, (0.5,) * 4), "versions": {**v, "seat_env_source": "a" * 40}},
+             {**_line("ppo", "TruckSeat", 1, 0.6, (0.6,) * 4), "versions": {**v, "seat_env_source": "b" * 40 + "+dirty"}},
+             {**_line("ppo", "TruckSeat", 2, 0.7, (0.7,) * 4), "versions": {**v, "seat_env_source": "a" * 40}},
+             {**_line("ppo", "TruckSeat", 3, 0.0, (0.7,) * 4), "status": "error",
+              "versions": {**v, "numpy": "9.9"}}]  # an errored trial is not among the results
+    text = report.provenance(lines)
+    assert text.startswith("seat_env 0.1.0; seat_env_source aaaaaaaaaa (2 trials), bbbbbbbbbb+dirty (1 trial), "
+                           "not recorded (1 trial); stable_baselines3 2.9.2;")
+    assert "numpy 2.4.6;" in text and "9.9" not in text
+    (tmp_path / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
+    assert f"Versions: {text}." in report.build_report(tmp_path, n_resamples=100, plots=False)["markdown"]
+
 SHIPPED = sorted(p.parent for p in (Path(__file__).parents[1] / "docs" / "results").glob("*/results.jsonl"))
 
 

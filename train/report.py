@@ -75,6 +75,28 @@ def _mean_wall_time(recs: Sequence[Mapping[str, Any]]) -> str:
     return _fmt(float(np.mean(walls)) if walls else None)
 
 
+#: The versions a report lists, as results record them (``versions`` of each line).
+PROVENANCE_KEYS = ("seat_env", "seat_env_source", "stable_baselines3", "torch", "gymnasium", "numpy", "python")
+
+
+def provenance(results: Sequence[Mapping[str, Any]]) -> str:
+    """What the ok results ran on: each of :data:`PROVENANCE_KEYS` with its values and how many trials
+    recorded each (``not recorded`` for lines that predate a key), so a results file from mixed
+    code or library versions says so."""
+    ok = [r for r in results if r.get("status") == "ok"]
+    parts = []
+    for key in PROVENANCE_KEYS:
+        counts: dict[str, int] = {}
+        for r in ok:
+            v = (r.get("versions") or {}).get(key)
+            label = "not recorded" if v is None else (v[:10] + v[40:] if key == "seat_env_source" else str(v))
+            counts[label] = counts.get(label, 0) + 1
+        values = sorted(counts.items(), key=lambda kv: (kv[0] == "not recorded", -kv[1], kv[0]))
+        parts.append(f"{key} " + (values[0][0] if len(values) == 1 else
+                                  ", ".join(f"{v} ({n} trial{'s' * (n != 1)})" for v, n in values)))
+    return "; ".join(parts)
+
+
 def _ci(t: Sequence[float]) -> str:
     p, lo, hi = t
     return f"{_fmt(p)} [{_fmt(lo)}, {_fmt(hi)}]"
@@ -102,7 +124,7 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
     envs = sorted({r.get("env_id") for r in results if r.get("status") == "ok"})
     ekw = sorted({str(r.get("eval_env_kwargs") or {}) for r in results if r.get("status") == "ok"})
     lines += [f"Tasks: {', '.join(envs)}; split: {', '.join(map(str, splits))}; evaluation overrides: {', '.join(ekw)}.",
-              ""]
+              "", f"Versions: {provenance(results)}.", ""]
     lines += ["## Aggregate over tasks and seeds", "",
               f"| algorithm | runs | IQM | mean | median | P(improvement over {protocol.REFERENCE}) |",
               "| --- | --- | --- | --- | --- | --- |"]
