@@ -89,7 +89,10 @@ def provenance(results: Sequence[Mapping[str, Any]]) -> str:
         counts: dict[str, int] = {}
         for r in ok:
             v = (r.get("versions") or {}).get(key)
-            label = "not recorded" if v is None else (v[:10] + v[40:] if key == "seat_env_source" else str(v))
+            if key == "seat_env_source" and v is not None:  # a short commit, keeping "+dirty"
+                commit, plus, dirty = str(v).partition("+")
+                v = commit[:10] + plus + dirty
+            label = "not recorded" if v is None else str(v)
             counts[label] = counts.get(label, 0) + 1
         values = sorted(counts.items(), key=lambda kv: (kv[0] == "not recorded", -kv[1], kv[0]))
         parts.append(f"{key} " + (values[0][0] if len(values) == 1 else
