@@ -140,7 +140,7 @@ def test_resume_continues_timesteps(tmp_path):
     assert (out / "logs" / "run1" / "progress.csv").exists()
     steps = np.load(out / "eval" / "evaluations.npz")["timesteps"]
     assert steps.max() == 512
-    with pytest.raises(ValueError, match="different run"):
+    with pytest.raises(ValueError, match=r"different run .*: seed: 0 -> 1\)"):  # the error names what differs
         _train(out, steps=768, seed=1)
 
 
@@ -472,14 +472,14 @@ def test_a_run_checkpointed_before_an_added_key_resumes(tmp_path):
     record = yaml.safe_load((out / "config.yaml").read_text())
     del record["config"]["residual"]["lowpass_hz"]
     (out / "config.yaml").write_text(yaml.safe_dump(record, sort_keys=False))
-    with pytest.raises(ValueError, match="different run"):
+    with pytest.raises(ValueError, match=r"different run .*: config\.residual\.lowpass_hz: 0\.0 -> 20\.0\)"):
         _train(out, steps=512, residual={"lowpass_hz": 20.0})
     _train(out, steps=512)
     assert training.latest_checkpoint(out)[1] == 512
     assert yaml.safe_load((out / "config.yaml").read_text())["config"]["residual"]["lowpass_hz"] == 0.0
     record["config"]["eval"]["episodes"] = 3  # any other difference is still refused
     (out / "config.yaml").write_text(yaml.safe_dump(record, sort_keys=False))
-    with pytest.raises(ValueError, match="different run"):
+    with pytest.raises(ValueError, match=r"different run .*: config\.eval\.episodes: 3 -> 2\)"):
         _train(out, steps=768)
 
 
@@ -511,3 +511,13 @@ def test_source_revision_names_the_checkout_s_commit(tmp_path):
     assert training.source_revision(repo) == commit + "+dirty"
     (repo / "site" / "pkgs").mkdir(parents=True)
     assert training.source_revision(repo / "site" / "pkgs") is None
+
+
+def test_a_different_run_s_error_lists_what_differs():
+    old = {"seed": 0, "config": {"eval": {"episodes": 2, "freq": 10}, "residual": {}, "gamma": 1}}
+    new = {"seed": 0, "config": {"eval": {"episodes": 3, "freq": 10}, "residual": {"lowpass_hz": 20.0}, "gamma": 1.0}}
+    assert training._differences(old, new) == ("config.eval.episodes: 2 -> 3; "
+                                                "config.residual.lowpass_hz: <absent> -> 20.0")  # 1 == 1.0: same
+    many = training._differences({f"k{i}": i for i in range(6)}, {}, limit=4)
+    assert many.startswith("k0: 0 -> <absent>; k1: 1 -> <absent>;") and many.endswith("; and 2 more")
+    assert training._differences({"config": {"residual": {}}}, {"config": {}}) == "an empty section differs"

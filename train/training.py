@@ -480,6 +480,28 @@ def _with_added_keys(record: Mapping[str, Any]) -> dict[str, Any]:
     return rec
 
 
+def _differences(old: Mapping[str, Any], new: Mapping[str, Any], limit: int = 4) -> str:
+    """``key: old -> new`` for the first ``limit`` dotted keys whose values differ (``<absent>`` where a side lacks one)."""
+    def leaves(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            if isinstance(v, Mapping):
+                out.update(leaves(v, f"{prefix}{k}."))
+            else:
+                out[f"{prefix}{k}"] = v
+        return out
+
+    def show(d: Mapping[str, Any], k: str) -> str:
+        return repr(d[k]) if k in d else "<absent>"
+
+    a, b = leaves(old), leaves(new)
+    keys = [k for k in sorted(set(a) | set(b)) if k not in a or k not in b or a[k] != b[k]]
+    shown = [f"{k}: {show(a, k)} -> {show(b, k)}" for k in keys[:limit]]
+    if not shown:  # only empty mappings differ
+        return "an empty section differs"
+    return "; ".join(shown) + (f"; and {len(keys) - limit} more" if len(keys) > limit else "")
+
+
 def _claim_out_dir(out: Path, run_record: Mapping[str, Any]) -> None:
     """Write config.yaml and versions.json; refuse a folder whose checkpoints belong to another run."""
     out.mkdir(parents=True, exist_ok=True)
@@ -491,8 +513,10 @@ def _claim_out_dir(out: Path, run_record: Mapping[str, Any]) -> None:
             cfg = {k: v for k, v in dict(rec.get("config") or {}).items() if k != "total_timesteps"}
             return {**{k: v for k, v in rec.items() if k != "config"}, "config": cfg}
 
-        if same_run(_with_added_keys(prev)) != same_run(run_record):
-            raise ValueError(f"{out} holds a different run ({cfg_file}); use a new --out to start another")
+        old, new = same_run(_with_added_keys(prev)), same_run(run_record)
+        if old != new:
+            raise ValueError(f"{out} holds a different run ({cfg_file}: {_differences(old, new)}); "
+                             f"use a new --out to start another")
     atomic_write_text(cfg_file, yaml.safe_dump(dict(run_record), sort_keys=False))
     atomic_write_text(out / "versions.json", json.dumps(_versions(), indent=1))
 
