@@ -55,7 +55,6 @@ def test_the_report_counts_the_trials_of_its_sweep_file_not_yet_run(tmp_path):
     assert report.not_yet_run(tmp_path, report.read_results(tmp_path)) == {}
 
 
-
 def test_the_report_says_which_code_and_libraries_its_trials_ran_on(tmp_path):
     v = {"seat_env": "0.1.0", "stable_baselines3": "2.9.2", "torch": "2.13.0", "gymnasium": "1.4.0",
          "numpy": "2.4.6", "python": "3.11.7"}
@@ -71,6 +70,7 @@ def test_the_report_says_which_code_and_libraries_its_trials_ran_on(tmp_path):
     assert "numpy 2.4.6;" in text and "9.9" not in text
     (tmp_path / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
     assert f"Versions: {text}." in report.build_report(tmp_path, n_resamples=100, plots=False)["markdown"]
+
 
 SHIPPED = sorted(p.parent for p in (Path(__file__).parents[1] / "docs" / "results").glob("*/results.jsonl"))
 
@@ -95,8 +95,6 @@ def test_the_shipped_results_folders_are_found():
 def test_the_wall_time_column_leaves_out_incomplete_times():
     """A resumed trial whose earlier training time is unknown (``wall_time_complete`` False) is
     left out of the report's mean wall time; results from before the field count as complete."""
-    from train import report
-
     recs = [{"wall_time_s": 10.0, "wall_time_complete": True}, {"wall_time_s": 1.0, "wall_time_complete": False},
             {"wall_time_s": 30.0}]
     assert report._mean_wall_time(recs) == "20"

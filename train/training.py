@@ -10,7 +10,8 @@ Everything a run needs is in one nested config dict (the YAML file merged over
 folder holds::
 
     config.yaml            exact merged config (+ algo, env id, seed, budget)
-    versions.json          python, seat_env, stable_baselines3, torch, gymnasium, numpy
+    versions.json          python, seat_env (and seat_env_source, its git commit), stable_baselines3,
+                           torch, gymnasium, numpy, platform
     best_model.zip         best model of the periodic evaluation (EvalCallback)
     best_model_vecnormalize.npz   its normalisation statistics (when normalising; plain arrays)
     best_model.json        how to rebuild the policy (decimation, residual, normalisation), and
