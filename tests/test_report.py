@@ -41,6 +41,24 @@ def test_report_tables(tmp_path):
     assert float(agg.split("|")[3].split("[")[0]) == pytest.approx(1.075, abs=0.005)
 
 
+def test_the_report_lists_every_trained_run_by_task_and_seed(tmp_path):
+    lines = [_line("smc_qft", t, None, 1.0, (1, 1, 1, 1)) for t in ("PaperSeat", "TruckSeat")]
+    lines += [_line("ppo", "PaperSeat", 0, 1.23, (1.1, 1.3, 1.2, 1.2)),   # better on all four
+              _line("ppo", "PaperSeat", 2, 1.05, (0.8, 1.3, 1.2, 1.2)),   # better score, not on all four
+              _line("ppo", "TruckSeat", 0, 0.0, (1.1, 1.3, 1.2, 1.2), failed=True),
+              _line("sac", "TruckSeat", 1, 0.0456, (0.01, 0.5, 0.5, 0.5))]
+    (tmp_path / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
+    md = report.build_report(tmp_path, n_resamples=100, plots=False)["markdown"].splitlines()
+    i = md.index("## Scores per training seed")
+    rows = [x for x in md[i:] if x.startswith("| ")]
+    assert rows[0] == "| algorithm | task | seed 0 | seed 1 | seed 2 |"
+    assert rows[2:] == ["| ppo | PaperSeat | **1.23** | — | 1.05 |", "| ppo | TruckSeat | 0 (fail) | — | — |",
+                        "| sac | TruckSeat | — | 0.0456 | — |"]
+    refs_only = [x for x in lines if x["seed"] is None]
+    (tmp_path / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in refs_only))
+    assert "## Scores per training seed" not in report.build_report(tmp_path, n_resamples=100, plots=False)["markdown"]
+
+
 def test_the_report_counts_the_trials_of_its_sweep_file_not_yet_run(tmp_path):
     (tmp_path / "sweep.yaml").write_text("name: t\ntier: short\ntasks: [PaperSeat, TruckSeat]\nseeds: [0, 1]\n"
                                          "algorithms: [ppo, smc_qft]\n")

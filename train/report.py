@@ -6,6 +6,8 @@ Writes ``DIR/report/report.md`` (and prints it) with
   stratified-bootstrap CIs, and the probability of improvement over ``smc_qft``;
 * one table per task: the score per algorithm (IQM over seeds and its CI) and the per-metric
   ratios to ``smc_qft`` (geometric mean over seeds), failed runs and trials that errored;
+* the score of every run of a trained algorithm, per task and training seed (bold: better than
+  ``smc_qft`` on all four target metrics), so the spread behind each interval is in view;
 
 and the plots ``interval_estimates.png``, ``probability_of_improvement.png``,
 ``performance_profile.png`` and ``scores_<task>.png`` (per-task bars, one dot per seed).
@@ -25,7 +27,7 @@ import numpy as np
 from . import protocol
 from .sweep import algorithm_label, load_sweep, plan_trials, read_results
 
-__all__ = ["algorithm_label", "score_table", "better_on_all", "not_yet_run", "build_report", "main"]
+__all__ = ["algorithm_label", "score_table", "better_on_all", "not_yet_run", "seed_table", "build_report", "main"]
 
 
 def score_table(results: Sequence[Mapping[str, Any]]) -> tuple[list[str], dict[str, dict[str, list[dict]]]]:
@@ -62,6 +64,33 @@ def not_yet_run(out: Path, results: Sequence[Mapping[str, Any]]) -> dict[str, tu
         c[0] += t["trial"] not in done
         c[1] += 1
     return {a: (n, total) for a, (n, total) in counts.items() if n}
+
+
+def seed_table(tasks: Sequence[str], table: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]]) -> list[str]:
+    """Markdown rows of the score of each run per (algorithm, task) and training seed, for the
+    algorithms whose runs have a training seed (not the reference policies). A run better than the
+    reference on every target metric is bold, a failed run reads ``0 (fail)``, a seed not run ``—``;
+    empty when no run has a seed."""
+    trained = {a: per for a, per in table.items() if any(r.get("seed") is not None for recs in per.values() for r in recs)}
+    seeds = sorted({r["seed"] for per in trained.values() for recs in per.values() for r in recs if r.get("seed") is not None})
+    if not seeds:
+        return []
+
+    def cell(rec: Mapping[str, Any] | None) -> str:
+        if rec is None:
+            return "—"
+        if rec["failed"]:
+            return "0 (fail)"
+        return f"**{_fmt(rec['score'])}**" if better_on_all(rec) else _fmt(rec["score"])
+
+    rows = [f"| algorithm | task | " + " | ".join(f"seed {s}" for s in seeds) + " |",
+            "| --- | --- | " + " | ".join("---" for _ in seeds) + " |"]
+    for a in sorted(trained):
+        for t in tasks:
+            by_seed = {r["seed"]: r for r in trained[a].get(t, ())}
+            if by_seed:
+                rows.append(f"| {a} | {t} | " + " | ".join(cell(by_seed.get(s)) for s in seeds) + " |")
+    return rows
 
 
 def _fmt(v: float, digits: int = 3) -> str:
@@ -163,6 +192,11 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
                          + f" | {sum(better_on_all(r) for r in recs)} of {len(recs)}"
                          + f" | {sum(bool(r['failed']) for r in recs)} | {_mean_wall_time(recs)} |"))
         lines += [row for _, row in sorted(rows, key=lambda x: -x[0])]
+    per_seed = seed_table(tasks, table)
+    if per_seed:
+        lines += ["", "## Scores per training seed", "",
+                  f"Bold: better than {protocol.REFERENCE} on all four target metrics; `0 (fail)`: an episode ended early."]
+        lines += [""] + per_seed
     if errors:
         lines += ["", "## Trials that errored", ""] + [f"* `{r['trial']}`: {r.get('error')}" for r in errors]
     rep = out / "report"
