@@ -83,7 +83,7 @@ def seed_table(tasks: Sequence[str], table: Mapping[str, Mapping[str, Sequence[M
             return "0 (fail)"
         return f"**{_fmt(rec['score'])}**" if better_on_all(rec) else _fmt(rec["score"])
 
-    rows = [f"| algorithm | task | " + " | ".join(f"seed {s}" for s in seeds) + " |",
+    rows = ["| algorithm | task | " + " | ".join(f"seed {s}" for s in seeds) + " |",
             "| --- | --- | " + " | ".join("---" for _ in seeds) + " |"]
     for a in sorted(trained):
         for t in tasks:
