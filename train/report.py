@@ -71,8 +71,7 @@ def seed_table(tasks: Sequence[str], table: Mapping[str, Mapping[str, Sequence[M
     algorithms whose runs have a training seed (not the reference policies). A run better than the
     reference on every target metric is bold, a failed run reads ``0 (fail)``, a seed not run ``—``;
     empty when no run has a seed."""
-    trained = {a: per for a, per in table.items() if any(r.get("seed") is not None for recs in per.values() for r in recs)}
-    seeds = sorted({r["seed"] for per in trained.values() for recs in per.values() for r in recs if r.get("seed") is not None})
+    seeds = sorted({r["seed"] for per in table.values() for recs in per.values() for r in recs if r.get("seed") is not None})
     if not seeds:
         return []
 
@@ -85,9 +84,9 @@ def seed_table(tasks: Sequence[str], table: Mapping[str, Mapping[str, Sequence[M
 
     rows = ["| algorithm | task | " + " | ".join(f"seed {s}" for s in seeds) + " |",
             "| --- | --- | " + " | ".join("---" for _ in seeds) + " |"]
-    for a in sorted(trained):
+    for a in sorted(table):
         for t in tasks:
-            by_seed = {r["seed"]: r for r in trained[a].get(t, ())}
+            by_seed = {r["seed"]: r for r in table[a].get(t, ()) if r.get("seed") is not None}
             if by_seed:
                 rows.append(f"| {a} | {t} | " + " | ".join(cell(by_seed.get(s)) for s in seeds) + " |")
     return rows
