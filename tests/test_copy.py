@@ -20,10 +20,13 @@ import cloudpickle
 import gymnasium as gym
 import numpy as np
 import pytest
+from bitwise import assert_same_bits
 
 import seat_env
+from seat_env.envs import TASK_DEFAULTS, parse_env_id
 
-IDS = seat_env.TASK_IDS
+#: the ids users build: the newest version of every task
+IDS = tuple(parse_env_id(t)[0] for t in TASK_DEFAULTS)
 EPISODE = 0.06  # s: 60 control periods, so a few hundred steps cross several resets
 N_STEPS = 150
 COPIERS = {
@@ -41,22 +44,6 @@ def short_kwargs(env_id: str) -> dict:
     if "Bump" in env_id:
         kw["excitation_kwargs"] = {"t_start": 0.01}  # the bump is crossed inside the short episode
     return kw
-
-
-def assert_same(a, b, where: str = "") -> None:
-    """Equal to the bit (NaN equal to NaN), recursively through dicts, lists and arrays."""
-    if isinstance(a, dict):
-        assert isinstance(b, dict) and a.keys() == b.keys(), where
-        for k in a:
-            assert_same(a[k], b[k], f"{where}/{k}")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), where
-        for j, (x, y) in enumerate(zip(a, b)):
-            assert_same(x, y, f"{where}[{j}]")
-    elif isinstance(a, np.ndarray) and a.dtype == object:
-        assert_same(list(a), list(b), where)
-    else:
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b), err_msg=where)
 
 
 def single_run(env, acts, done: bool) -> list:
@@ -100,7 +87,7 @@ def test_single_env_copy_steps_like_the_original(env_id, how, at):
     got = single_run(clone, acts[AT[at]:], done)
     np.testing.assert_array_equal(target.unwrapped.sim.W, untouched)  # the copy shares nothing
     want = single_run(target, acts[AT[at]:], done)
-    assert_same(got, want)
+    assert_same_bits(got, want)
     assert sum(1 for step in want if len(step) == 2) >= 2  # the run crossed resets
 
 
@@ -120,13 +107,13 @@ def test_vector_env_copy_steps_like_the_original(env_id, how, at):
     got = vector_run(clone, acts[AT[at]:])
     np.testing.assert_array_equal(env.sim.W, untouched)  # the copy shares nothing
     want = vector_run(env, acts[AT[at]:])
-    assert_same(got, want)
+    assert_same_bits(got, want)
     assert sum(bool(np.any(step[3])) for step in want) >= 2
 
 
 def test_copy_of_a_wrapper_shares_the_env_and_deepcopy_does_not():
     """What the docs say about ``copy.copy`` through Gymnasium's wrappers."""
-    env = gym.make("SeatEnv/TruckSeat-v0")
+    env = gym.make("SeatEnv/TruckSeat-v1")
     assert copy.copy(env).unwrapped is env.unwrapped
     assert copy.copy(env.unwrapped) is not env.unwrapped
     assert copy.deepcopy(env).unwrapped.sim.W is not env.unwrapped.sim.W
@@ -134,7 +121,7 @@ def test_copy_of_a_wrapper_shares_the_env_and_deepcopy_does_not():
 
 def test_random_task_pickled_copy_keeps_its_noise_stream():
     """The reported case: a pickled TruckSeatRandom env past its 64-row noise chunk."""
-    env = gym.make("SeatEnv/TruckSeatRandom-v0")
+    env = gym.make("SeatEnv/TruckSeatRandom-v1")
     env.reset(seed=2)
     acts = actions(400)
     for a in acts[:10]:
@@ -142,7 +129,7 @@ def test_random_task_pickled_copy_keeps_its_noise_stream():
     clone = pickle.loads(pickle.dumps(env))
     got = single_run(clone, acts[10:], False)
     want = single_run(env, acts[10:], False)
-    assert_same(got, want)
+    assert_same_bits(got, want)
     assert 0 <= clone.unwrapped.sim._noise_pos[0] < clone.unwrapped.sim._noise_chunk
 
 
@@ -164,7 +151,7 @@ _SUBPROC = textwrap.dedent("""
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     if __name__ == "__main__":
-        env = gym.make("SeatEnv/TruckSeatRandom-v0", episode_duration=0.06)
+        env = gym.make("SeatEnv/TruckSeatRandom-v1", episode_duration=0.06)
         env.reset(seed=4)
         for _ in range(10):
             env.step(np.zeros(1, np.float32))

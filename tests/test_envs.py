@@ -12,10 +12,14 @@ import pytest
 
 import seat_env
 from seat_env.envs import TERMINATION_PENALTY, TASK_DEFAULTS, make_config, observation_table
+from seat_env.envs.ids import parse_env_id
 from seat_env.params import ModelParams, SeatParams
 
-IDS = seat_env.TASK_IDS
-SWEEP_IDS = ("SeatEnv/PaperSeat-v0", "SeatEnv/TruckSeat-v0", "SeatEnv/TruckSeatRandom-v0")
+#: the -v0 id of every task (``TASK_DEFAULTS`` alone: the ``exp(−c)`` reward)
+V0_IDS = seat_env.TASK_IDS
+#: the ids users build: the newest version of every task
+IDS = tuple(parse_env_id(t)[0] for t in TASK_DEFAULTS)
+SWEEP_IDS = tuple(parse_env_id(t)[0] for t in ("PaperSeat", "TruckSeat", "TruckSeatRandom"))
 SHORT = 0.05  # s: 50 control periods
 FLOAT_INFO = ("t", "x_h", "x_hd", "tracking_error", "seat_accel", "x_s", "actuator_force", "load_pressure",
               "spool_position", "stroke", "excitation_freq_hz")
@@ -81,9 +85,10 @@ def test_sb3_check_env(env_id):
         check_env(env, warn=True)
 
 
+@pytest.mark.legacy_id
 def test_registered_ids():
-    assert set(IDS) == {f"SeatEnv/{t}-v0" for t in TASK_DEFAULTS}
-    for env_id in IDS:
+    assert set(V0_IDS) == {f"SeatEnv/{t}-v0" for t in TASK_DEFAULTS}
+    for env_id in V0_IDS:
         spec = gym.spec(env_id)
         assert spec.vector_entry_point == "seat_env.envs.vector:SeatVectorEnv"
         assert isinstance(gym.make(env_id).unwrapped, seat_env.SeatEnv)
@@ -108,7 +113,7 @@ def test_seed_reproduces_episode(env_id):
 
 
 def test_different_seeds_differ_random():
-    env = gym.make("SeatEnv/TruckSeatRandom-v0", episode_duration=SHORT)
+    env = gym.make("SeatEnv/TruckSeatRandom-v1", episode_duration=SHORT)
     obs1, info1 = env.reset(seed=1)
     obs2, info2 = env.reset(seed=2)
     assert info1["true_params"]["seat"]["mass"] != info2["true_params"]["seat"]["mass"]
@@ -131,7 +136,7 @@ def test_different_seeds_differ_road():
 
 
 def test_deterministic_tasks_ignore_seed():
-    env = gym.make("SeatEnv/TruckSeat-v0", episode_duration=SHORT)
+    env = gym.make("SeatEnv/TruckSeat-v1", episode_duration=SHORT)
     a = rollout(env, 1, actions(10))
     b = rollout(env, 2, actions(10))
     assert all(np.array_equal(x[0], y[0]) for x, y in zip(a, b))
@@ -140,7 +145,7 @@ def test_deterministic_tasks_ignore_seed():
 # ---------------------------------------------------------------------------- stream independence
 @pytest.mark.parametrize("task", ["TruckSeatRandom", "TruckSeatRoad"])
 def test_noise_does_not_change_road_or_params(task):
-    envs = {flag: gym.make(f"SeatEnv/{task}-v0", episode_duration=SHORT, sensor_noise=flag,
+    envs = {flag: gym.make(parse_env_id(task)[0], episode_duration=SHORT, sensor_noise=flag,
                            randomize=True) for flag in (False, True)}
     infos = {flag: env.reset(seed=11)[1] for flag, env in envs.items()}
     assert np.array_equal(excitation_samples(envs[False]), excitation_samples(envs[True]))
@@ -151,7 +156,7 @@ def test_noise_does_not_change_road_or_params(task):
 
 @pytest.mark.parametrize("task", ["TruckSeatRandom", "TruckSeatRoad"])
 def test_randomize_does_not_change_road(task):
-    envs = {flag: gym.make(f"SeatEnv/{task}-v0", episode_duration=SHORT, randomize=flag)
+    envs = {flag: gym.make(parse_env_id(task)[0], episode_duration=SHORT, randomize=flag)
             for flag in (False, True)}
     infos = {flag: env.reset(seed=3)[1] for flag, env in envs.items()}
     assert np.array_equal(excitation_samples(envs[False]), excitation_samples(envs[True]))
@@ -229,7 +234,7 @@ def test_vector_seed_list():
 # ---------------------------------------------------------------------------- autoreset
 def test_autoreset_next_step():
     steps = 10
-    venv = gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=3, episode_duration=steps * 1e-3)
+    venv = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=3, episode_duration=steps * 1e-3)
     obs0, _ = venv.reset(seed=0)
     a = np.full((3, 1), 0.2, np.float32)
     first = venv.step(a)
@@ -249,8 +254,8 @@ def test_autoreset_next_step():
 def test_autoreset_same_step():
     steps = 10
     kw = dict(num_envs=2, episode_duration=steps * 1e-3)
-    nxt = gym.make_vec("SeatEnv/TruckSeat-v0", **kw)
-    same = gym.make_vec("SeatEnv/TruckSeat-v0", autoreset_mode="same_step", **kw)
+    nxt = gym.make_vec("SeatEnv/TruckSeat-v1", **kw)
+    same = gym.make_vec("SeatEnv/TruckSeat-v1", autoreset_mode="same_step", **kw)
     assert same.metadata["autoreset_mode"] == gym.vector.AutoresetMode.SAME_STEP
     obs0, _ = same.reset(seed=0)
     nxt.reset(seed=0)
@@ -269,7 +274,7 @@ def test_autoreset_same_step():
     again = same.step(a)
     assert np.array_equal(again[0], first[0]) and np.array_equal(again[1], first[1])
     with pytest.raises(ValueError, match="autoreset_mode"):
-        gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=2, autoreset_mode="disabled")
+        gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=2, autoreset_mode="disabled")
 
 
 # ---------------------------------------------------------------------------- SB3
@@ -299,6 +304,7 @@ def test_sb3_adapter_truncation_and_vecmonitor():
     assert np.array_equal(obs, obs0)  # the new episode's first observation
 
 
+@pytest.mark.legacy_id  # the exp(−c) reward's range
 def test_sb3_adapter_termination_is_not_truncation():
     from seat_env.envs.sb3 import make_sb3_vec_env
 
@@ -316,7 +322,7 @@ def test_sb3_adapter_termination_is_not_truncation():
 def test_sb3_make_vec_env():
     from stable_baselines3.common.env_util import make_vec_env
 
-    venv = make_vec_env("SeatEnv/TruckSeat-v0", n_envs=2, env_kwargs=dict(episode_duration=0.005))
+    venv = make_vec_env("SeatEnv/TruckSeat-v1", n_envs=2, env_kwargs=dict(episode_duration=0.005))
     obs = venv.reset()
     assert obs.shape == (2, 12)
     for _ in range(6):
@@ -326,6 +332,7 @@ def test_sb3_make_vec_env():
     assert venv.num_envs == 2
 
 
+@pytest.mark.legacy_id  # the exp(−c) reward's range
 def test_sb3_make_vec_env_default_kwargs():
     from stable_baselines3.common.env_util import make_vec_env
 
@@ -336,7 +343,8 @@ def test_sb3_make_vec_env_default_kwargs():
 
 
 # ---------------------------------------------------------------------------- reward
-@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.legacy_id  # the exp(−c) reward of the -v0 ids
+@pytest.mark.parametrize("env_id", V0_IDS)
 def test_rewards_in_unit_interval(env_id):
     env = gym.make(env_id, episode_duration=SHORT)
     for o, r, te, tr, info in rollout(env, 0, actions(60))[1:]:
@@ -346,6 +354,7 @@ def test_rewards_in_unit_interval(env_id):
             assert r == pytest.approx(math.exp(-min(cost, 80.0)))
 
 
+@pytest.mark.legacy_id  # the exp(−c) reward's range
 def test_no_pay_to_quit():
     assert TERMINATION_PENALTY < 0
     push = np.ones((2000, 1), np.float32)  # full spool opening: drives the seat to its end stop
@@ -363,6 +372,7 @@ def test_no_pay_to_quit():
     assert sum(x[1] for x in end) < sum(x[1] for x in cont)
 
 
+@pytest.mark.legacy_id  # the exp(−c) reward's range
 def test_paper_seat_does_not_terminate_on_end_stop():
     env = gym.make("SeatEnv/PaperSeat-v0", episode_duration=0.5)
     hit = False
@@ -373,7 +383,7 @@ def test_paper_seat_does_not_terminate_on_end_stop():
 
 
 # ---------------------------------------------------------------------------- bad input
-@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v0", "SeatEnv/TruckSeatRandom-v0"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeatRandom-v1"])
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_nonfinite_action_raises_and_keeps_state(env_id, bad):
     ref, env = gym.make(env_id), gym.make(env_id)
@@ -389,19 +399,19 @@ def test_nonfinite_action_raises_and_keeps_state(env_id, bad):
 
 
 def test_wrong_action_shape_raises():
-    env = gym.make("SeatEnv/TruckSeat-v0").unwrapped
+    env = gym.make("SeatEnv/TruckSeat-v1").unwrapped
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"shape.*\(2,\)"):
         env.step(np.zeros(2, np.float32))
     with pytest.raises(ValueError, match=r"\(1, 3\)"):
         env.step(np.zeros((1, 3), np.float32))
-    venv = gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=3)
+    venv = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=3)
     venv.reset(seed=0)
     with pytest.raises(ValueError, match=r"\(3, 1\)"):
         venv.step(np.zeros((2, 1), np.float32))
 
 
-@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v0", "SeatEnv/TruckSeat-v0"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeat-v1"])
 @pytest.mark.parametrize("big,sat", [(5.0, 1.0), (-1.5, -1.0)])
 def test_out_of_range_action_is_clipped(env_id, big, sat):
     ref, env = gym.make(env_id).unwrapped, gym.make(env_id).unwrapped
@@ -416,9 +426,9 @@ def test_out_of_range_action_is_clipped(env_id, big, sat):
 
 def test_unknown_kwarg_raises():
     with pytest.raises(TypeError, match="no_such_option"):
-        gym.make("SeatEnv/TruckSeat-v0", no_such_option=1)
+        gym.make("SeatEnv/TruckSeat-v1", no_such_option=1)
     with pytest.raises(TypeError, match="no_such_option"):
-        gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=2, no_such_option=1)
+        gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=2, no_such_option=1)
 
 
 @pytest.mark.parametrize("kwargs,name", [
@@ -434,20 +444,20 @@ def test_unknown_kwarg_raises():
 ])
 def test_bad_option_value_raises(kwargs, name):
     with pytest.raises(ValueError, match=name):
-        gym.make("SeatEnv/TruckSeat-v0", **kwargs)
+        gym.make("SeatEnv/TruckSeat-v1", **kwargs)
 
 
 def test_bad_params_raise():
     with pytest.raises(ValueError, match="SeatParams.mass"):
-        gym.make("SeatEnv/TruckSeat-v0", params=ModelParams(seat=SeatParams(mass=-1)))
+        gym.make("SeatEnv/TruckSeat-v1", params=ModelParams(seat=SeatParams(mass=-1)))
     with pytest.raises(ValueError, match="params"):
-        gym.make("SeatEnv/TruckSeat-v0", params={"seat": {"mass": 70}})
+        gym.make("SeatEnv/TruckSeat-v1", params={"seat": {"mass": 70}})
     with pytest.raises(ValueError, match="render_mode"):
         seat_env.SeatEnv("TruckSeat", render_mode="human")
 
 
 def test_reset_options_rejected():
-    env = gym.make("SeatEnv/TruckSeat-v0").unwrapped
+    env = gym.make("SeatEnv/TruckSeat-v1").unwrapped
     with pytest.raises(ValueError, match="options"):
         env.reset(seed=0, options={"x": 1})
 
@@ -465,7 +475,7 @@ def test_step_info(env_id):
             assert math.isfinite(info[k]), k
         assert info["tracking_error"] == info["x_h"] - info["x_hd"]
         assert info["stroke"] == pytest.approx(info["x_h"] - info["x_s"], abs=1e-12)
-        if env_id == "SeatEnv/PaperSeat-v0":
+        if env_id == "SeatEnv/PaperSeat-v1":
             assert info["spool_position"] == 0.0 and info["load_pressure"] == 0.0
         if env_id in SWEEP_IDS:
             assert 0.1 <= info["excitation_freq_hz"] <= 10.0
@@ -490,7 +500,7 @@ def test_sweep_frequency_over_episode(env_id):
 
 
 def test_nominal_params_hide_true_params():
-    env = gym.make("SeatEnv/TruckSeatRandom-v0")
+    env = gym.make("SeatEnv/TruckSeatRandom-v1")
     _, info = env.reset(seed=8)
     true, nominal = info["true_params"], info["nominal_params"]
     base = ModelParams().as_dict()
@@ -517,11 +527,11 @@ def test_nominal_params_hide_true_params():
 
 
 def test_seat_mass_kwarg_changes_truth_not_nominal():
-    env = gym.make("SeatEnv/TruckSeat-v0", seat_mass=95.0, episode_duration=SHORT)
+    env = gym.make("SeatEnv/TruckSeat-v1", seat_mass=95.0, episode_duration=SHORT)
     _, info = env.reset(seed=0)
     assert info["true_params"]["seat"]["mass"] == 95.0
     assert 95.0 not in info["nominal_params"]["seat"].values()
-    ref = gym.make("SeatEnv/TruckSeat-v0", episode_duration=SHORT)
+    ref = gym.make("SeatEnv/TruckSeat-v1", episode_duration=SHORT)
     ref.reset(seed=0)
     a = np.array([0.5], np.float32)
     for _ in range(20):
@@ -555,13 +565,13 @@ def test_observation_table_function():
         rows = observation_table(make_config(task))
         assert [r["name"] for r in rows][:3] == ["x_h", "xdot_h", "x_hd"]
         assert rows[-1]["name"] == "prev_action"
-    env = gym.make("SeatEnv/TruckSeat-v0").unwrapped
+    env = gym.make("SeatEnv/TruckSeat-v1").unwrapped
     obs, info = env.reset(seed=0)
     assert info["nominal_params"]["observation_names"] == env.observation_names
 
 
 def test_observation_is_scaled_measurement():
-    env = gym.make("SeatEnv/TruckSeat-v0", episode_duration=SHORT)
+    env = gym.make("SeatEnv/TruckSeat-v1", episode_duration=SHORT)
     env.reset(seed=0)
     names = env.unwrapped.observation_names
     scales = {r["name"]: r["scale"] for r in env.unwrapped.observation_table}
@@ -574,7 +584,7 @@ def test_observation_is_scaled_measurement():
 
 
 def test_action_delay():
-    env = gym.make("SeatEnv/TruckSeat-v0", action_delay=1, episode_duration=SHORT)
+    env = gym.make("SeatEnv/TruckSeat-v1", action_delay=1, episode_duration=SHORT)
     env.reset(seed=0)
     _, _, _, _, i1 = env.step(np.array([0.5], np.float32))
     _, _, _, _, i2 = env.step(np.array([0.0], np.float32))
@@ -583,7 +593,7 @@ def test_action_delay():
 
 
 # ---------------------------------------------------------------------------- render
-@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v0", "SeatEnv/TruckSeatBump-v0"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeatBump-v1"])
 def test_render_frame(env_id, tmp_path):
     env = gym.make(env_id, render_mode="rgb_array", episode_duration=0.3)
     env.reset(seed=0)
@@ -604,7 +614,7 @@ def test_render_frame(env_id, tmp_path):
 def test_render_saves_png(tmp_path):
     import matplotlib.image as mpimg
 
-    env = gym.make("SeatEnv/TruckSeat-v0", render_mode="rgb_array", episode_duration=0.2)
+    env = gym.make("SeatEnv/TruckSeat-v1", render_mode="rgb_array", episode_duration=0.2)
     env.reset(seed=0)
     for _ in range(150):
         env.step(np.array([0.2], np.float32))
@@ -617,9 +627,9 @@ def test_render_saves_png(tmp_path):
 def test_staggered_autoreset_keeps_other_envs_noise_streams():
     """One env ends early (end stop) and resets; the others' noisy observations are untouched."""
     n, steps, seed = 3, 220, 7
-    venv = gym.make_vec("SeatEnv/TruckSeatRandom-v0", num_envs=n, episode_duration=0.5)
+    venv = gym.make_vec("SeatEnv/TruckSeatRandom-v1", num_envs=n, episode_duration=0.5)
     obs, _ = venv.reset(seed=seed)
-    singles = [gym.make("SeatEnv/TruckSeatRandom-v0", episode_duration=0.5) for _ in range(n)]
+    singles = [gym.make("SeatEnv/TruckSeatRandom-v1", episode_duration=0.5) for _ in range(n)]
     s_obs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
     for i in range(n):
         np.testing.assert_array_equal(obs[i], s_obs[i])
@@ -637,7 +647,7 @@ def test_staggered_autoreset_keeps_other_envs_noise_streams():
 
 
 def test_next_step_reset_info_describes_the_new_episode():
-    venv = gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=2, episode_duration=0.01)
+    venv = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=2, episode_duration=0.01)
     venv.reset(seed=0)
     for _ in range(10):
         _, _, _, trunc, _ = venv.step(np.zeros((2, 1), dtype=np.float32))

@@ -39,6 +39,7 @@ def _drive(env_id: str, seed: int = 3, **kw):
 
 # all five tasks (the ISO road and the randomised parameters included), the nonlinear seat, and
 # sensor noise with an action delay
+@pytest.mark.legacy_id  # the pieces recompute the -v0 ids' exp(−c) reward
 @pytest.mark.parametrize("env_id,kw", [
     ("SeatEnv/TruckSeat-v0", {}), ("SeatEnv/PaperSeat-v0", {}), ("SeatEnv/TruckSeatBump-v0", {}),
     ("SeatEnv/TruckSeatRoad-v0", {}), ("SeatEnv/TruckSeatRandom-v0", {}),

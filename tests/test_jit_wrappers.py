@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import importlib
 import os
-import re
 import pkgutil
+import platform
+import re
 import subprocess
 import sys
 import textwrap
@@ -234,6 +235,39 @@ def test_a_helper_first_compiled_for_an_nrt_less_entry_keeps_its_reference_count
     assert out == ["3.0", "True"]
 
 
+#: The LLVM targets the IR checks below compile for: the host's own (compiled and run), and where
+#: the host is x86-64 the narrowest vector unit every such host has (SSE2, ``<2 x double>``;
+#: compiled and run) and an AVX-512 one (AMD Zen 4, ``<8 x double>``; compiled, not run, since
+#: this host may lack it), set as numba allows, by ``NUMBA_CPU_NAME`` and ``NUMBA_CPU_FEATURES``.
+#: What is asserted holds at any width: no call is left and the loop works on vectors of doubles.
+_X86 = platform.machine().lower() in ("x86_64", "amd64")
+TARGETS = [pytest.param(None, id="host")] + ([
+    pytest.param(("x86-64", "+sse2"), id="x86-64-sse2"),
+    pytest.param(("znver4", "+avx512f,+avx512dq,+avx512vl,+avx512bw,+evex512,+avx2,+avx,+fma"), id="znver4-avx512"),
+] if _X86 else [])
+
+#: a vector of doubles in LLVM IR, of any fixed or scalable width (``<4 x double>``, ``<vscale x 2 x double>``)
+_DOUBLE_VECTOR = r"<(?:vscale x )?(\d+) x double>"
+
+
+def _target_env(tmp_path, target) -> tuple[dict, bool]:
+    """The environment of a fresh process compiling for ``target`` with an empty cache, and
+    whether that process may run what it compiles (the host's code, or SSE2 on x86-64)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    for var in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES"):
+        env.pop(var, None)
+    if target is None:
+        return env, True
+    env["NUMBA_CPU_NAME"], env["NUMBA_CPU_FEATURES"] = target
+    return env, target[0] == "x86-64"
+
+
+def test_the_ir_pattern_finds_vectors_of_any_width():
+    ir = "%a = fadd <8 x double> %x, %y\n%b = load <2 x double>, ptr %p\n%c = fmul <vscale x 2 x double> %u, %v"
+    assert sorted(int(w) for w in re.findall(_DOUBLE_VECTOR, ir)) == [2, 2, 8]
+    assert not re.findall(_DOUBLE_VECTOR, "%s = fadd double %x, %y\n%v = load <4 x i64>, ptr %p")
+
+
 LLVM_MODULE = textwrap.dedent("""
     from seat_env._jit import kernel
 
@@ -259,38 +293,57 @@ LLVM_RUN = textwrap.dedent("""
     import re
     import sys
     import numpy as np
+    from numba import float64
     sys.path.insert(0, sys.argv[1])
     import llvm_inline_probe as m
     f = getattr(m, sys.argv[2])
-    a = np.linspace(0.0, 1.0, 16)
-    out = np.empty(16)
-    f(a, out)
+    f.compile((float64[::1], float64[::1]))
     ir = f.inspect_llvm(f.signatures[0])
     calls = len(re.findall(r"\\bcall\\b[^\\n]*@\\S*callee", ir))
-    print(calls, sum(m.callee.stats.cache_hits.values()), "<4 x double>" in ir or "<2 x double>" in ir)
+    widths = sorted({int(w) for w in re.findall(sys.argv[4], ir)})
+    hits = sum(m.callee.stats.cache_hits.values())
+    err = "-"  # not run
+    if sys.argv[3] == "run":  # the compiled loop agrees with the Python functions it was compiled from
+        a = np.linspace(0.0, 1.0, 37)  # not a multiple of any vector width: the remainder loop runs too
+        out = np.empty_like(a)
+        f(a, out)
+        ref = np.empty_like(a)
+        m.callee = m.callee.py_func  # the compiled-only callee refuses Python's calls
+        f.py_func(a, ref)
+        err = float(np.max(np.abs(out - ref) / np.abs(ref)))
+    print(calls, hits, ",".join(map(str, widths)) or "-", err)
 """)
 
 
-def test_an_llvm_inlined_helper_is_inlined_also_when_loaded_from_the_cache(tmp_path):
+@pytest.mark.parametrize("target", TARGETS)
+def test_an_llvm_inlined_helper_is_inlined_also_when_loaded_from_the_cache(tmp_path, target):
     """``kernel(llvm_inline=True)``: the callee's body is inlined into its compiled callers (no
-    call left) and their loop vectorises, both when it was just compiled and when a later
-    process loads it from numba's cache and compiles a new caller against it."""
+    call left) and their loop vectorises, at whatever width the target's vector unit gives, both
+    when it was just compiled and when a later process loads it from numba's cache and compiles a
+    new caller against it; where the target runs here, the results agree with the Python
+    functions to rounding."""
     (tmp_path / "llvm_inline_probe.py").write_text(LLVM_MODULE)
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    env, runs = _target_env(tmp_path, target)
 
     def run(name):
-        out = subprocess.run([sys.executable, "-c", LLVM_RUN, str(tmp_path), name], env=env, capture_output=True,
-                             text=True, check=True).stdout.split()
-        return int(out[0]), int(out[1]), out[2] == "True"
+        out = subprocess.run([sys.executable, "-c", LLVM_RUN, str(tmp_path), name, "run" if runs else "compile",
+                              _DOUBLE_VECTOR], env=env, capture_output=True, text=True, check=True).stdout.split()
+        calls, hits, widths, err = out
+        assert widths != "-" and min(map(int, widths.split(","))) >= 2, (name, target, widths)  # vectorised
+        if runs:
+            assert float(err) < 1e-12, (name, target, err)
+        return int(calls), int(hits)
 
-    assert run("first") == (0, 0, True)   # compiled, inlined, vectorised
-    assert run("second") == (0, 1, True)  # the callee from the cache, inlined into a new caller
+    assert run("first") == (0, 0)   # compiled, inlined, vectorised
+    assert run("second") == (0, 1)  # the callee from the cache, inlined into a new caller
 
 
 KERNEL_RUN = textwrap.dedent("""
     import re
+    import sys
     import numba
     import numpy as np
+    from numba import typeof
     from seat_env.dynamics import truck as T
     from seat_env.params import ModelParams, pack_truck
 
@@ -302,19 +355,26 @@ KERNEL_RUN = textwrap.dedent("""
     n = 8
     params = np.ascontiguousarray(np.repeat(pack_truck(ModelParams())[:, None], n, axis=1))
     road = np.zeros((4, n))
-    run(np.zeros((12, n)), params, road, road, np.zeros(n), T.hermite_table(4, 1e-3), 4, 0.25e-3,
-        np.empty((9, n)), np.zeros(n))
+    args = (np.zeros((12, n)), params, road, road, np.zeros(n), T.hermite_table(4, 1e-3), 4, 0.25e-3,
+            np.empty((9, n)), np.zeros(n))
+    run.compile(tuple(typeof(x) for x in args))
+    if sys.argv[1] == "run":
+        run(*args)
     k = T.step_block_interpolated
     ir = k.inspect_llvm(k.signatures[0])
-    print(len(re.findall(r"\\bcall\\b[^\\n]*@\\S*_eval_vec", ir)), "<4 x double>" in ir or "<2 x double>" in ir)
+    widths = sorted({int(w) for w in re.findall(sys.argv[2], ir)})
+    print(len(re.findall(r"\\bcall\\b[^\\n]*@\\S*_eval_vec", ir)), ",".join(map(str, widths)) or "-")
 """)
 
 
-def test_the_vectorised_truck_kernel_has_the_right_hand_side_inlined(tmp_path):
+@pytest.mark.parametrize("target", TARGETS)
+def test_the_vectorised_truck_kernel_has_the_right_hand_side_inlined(tmp_path, target):
     """The vector env's physics kernel calls no right-hand side: LLVM inlined ``_eval_vec``, which
-    lets the loop over envs vectorise (compiled in a fresh process with an empty cache, so its IR
-    is there to read)."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
-    out = subprocess.run([sys.executable, "-c", KERNEL_RUN], env=env, capture_output=True, text=True,
-                         check=True).stdout.split()
-    assert out == ["0", "True"]
+    lets the loop over envs vectorise at the target's width (compiled in a fresh process with an
+    empty cache, so its IR is there to read)."""
+    env, runs = _target_env(tmp_path, target)
+    out = subprocess.run([sys.executable, "-c", KERNEL_RUN, "run" if runs else "compile", _DOUBLE_VECTOR], env=env,
+                         capture_output=True, text=True, check=True).stdout.split()
+    calls, widths = out
+    assert calls == "0", (target, out)
+    assert widths != "-" and min(map(int, widths.split(","))) >= 2, (target, out)

@@ -18,7 +18,7 @@ from seat_env.road import SprungMassSweep
 
 
 def _literal_error(duration: float) -> float:
-    env = gym.make("SeatEnv/PaperSeat-v0", excitation_kwargs={"mode": "literal"}, episode_duration=duration)
+    env = gym.make("SeatEnv/PaperSeat-v1", excitation_kwargs={"mode": "literal"}, episode_duration=duration)
     env.reset(seed=0)
     n = int(round(duration / 1e-3))
     x_h, t = np.empty(n), np.empty(n)
@@ -83,7 +83,7 @@ def test_truck_literal_sweep_matches_exact_input_reference():
     assert np.all(err <= 2e-5 * scale), (err / scale).round(8)
 
 
-@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v0", "SeatEnv/TruckSeat-v0"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeat-v1"])
 def test_fused_literal_step_equals_the_public_kernels(env_id):
     from seat_env.dynamics.seat_only import seat_only_step
     from seat_env.dynamics.truck import truck_step
@@ -129,9 +129,9 @@ def test_an_env_compiles_the_literal_path_only_under_the_literal_sweep(mode):
     from seat_env.dynamics.truck import step_block_one, step_block_one_interpolated
     from seat_env.envs._shell import SEAT_ONLY_STEP_INTERPOLATED, SMALL_TRUCK_STEPS, STEP_KERNELS
 
-    truck = gym.make("SeatEnv/TruckSeat-v0", excitation_kwargs={"mode": mode})
+    truck = gym.make("SeatEnv/TruckSeat-v1", excitation_kwargs={"mode": mode})
     assert truck.unwrapped.sim._step_kernel is SMALL_TRUCK_STEPS[mode == "literal"]
-    paper = gym.make("SeatEnv/PaperSeat-v0", excitation_kwargs={"mode": mode})
+    paper = gym.make("SeatEnv/PaperSeat-v1", excitation_kwargs={"mode": mode})
     assert paper.unwrapped.sim._step_kernel is (STEP_KERNELS["seat_only"][0] if mode == "literal"
                                              else SEAT_ONLY_STEP_INTERPOLATED)
     # a truck vector env (the vectorised kernel, serial and threaded) likewise
@@ -139,7 +139,7 @@ def test_an_env_compiles_the_literal_path_only_under_the_literal_sweep(mode):
     from seat_env.envs._shell import TRUCK_STEPS_INTERPOLATED
 
     for n, variant in ((9, 0), (300, 1)):
-        venv = gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=n, excitation_kwargs={"mode": mode})
+        venv = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=n, excitation_kwargs={"mode": mode})
         assert venv.unwrapped.sim._step_kernel is (STEP_KERNELS["truck"] if mode == "literal"
                                                    else TRUCK_STEPS_INTERPOLATED)[variant]
     # the copies for the other excitations read the path's switch as a compile-time False

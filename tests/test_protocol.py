@@ -197,6 +197,7 @@ def _episode(env, steps, seed=0):
     return np.array(rewards), infos
 
 
+@pytest.mark.legacy_id  # the exp form of -v0 beside the log form
 @pytest.mark.parametrize("env_id, kwargs", [
     ("SeatEnv/TruckSeatRandom-v1", {}),
     ("SeatEnv/TruckSeatBump-v1", {}),
@@ -227,6 +228,7 @@ def test_force_chattering_cost_is_the_high_passed_force(env_id, kwargs):
     np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12 * w.chattering)
 
 
+@pytest.mark.legacy_id  # every id registered before the force option, -v0 included
 @pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeat-v0", "SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1",
                                     "SeatEnv/TruckSeatRandom-v0"])
 def test_action_chattering_is_the_default_and_unchanged(env_id):

@@ -29,14 +29,14 @@ _OUT = {k: j for j, k in enumerate(TRUCK_OUTPUT_NAMES)}
 _ST = {k: j for j, k in enumerate(TRUCK_STATE_NAMES)}
 
 CASES = [
-    ("SeatEnv/PaperSeat-v0", {}),
-    ("SeatEnv/PaperSeat-v0", dict(seat_force_law="nonlinear", initial_state=(0.02, -0.1))),
+    ("SeatEnv/PaperSeat-v1", {}),
+    ("SeatEnv/PaperSeat-v1", dict(seat_force_law="nonlinear", initial_state=(0.02, -0.1))),
     ("SeatEnv/PaperSeat-v1", dict(sensor_noise=True, action_delay=2, observation_mode="full_state")),
-    ("SeatEnv/TruckSeat-v0", {}),
+    ("SeatEnv/TruckSeat-v1", {}),
     ("SeatEnv/TruckSeat-v1", dict(sensor_noise=True, action_delay=3, observation_mode="full_state")),
-    ("SeatEnv/TruckSeatRandom-v0", dict(tire_contact="unilateral")),
+    ("SeatEnv/TruckSeatRandom-v1", dict(tire_contact="unilateral")),
     ("SeatEnv/TruckSeatRoad-v0", dict(observation_mode="full_state")),
-    ("SeatEnv/TruckSeatBump-v0", dict(sensor_noise=True)),
+    ("SeatEnv/TruckSeatBump-v1", dict(sensor_noise=True)),
 ]
 
 
@@ -100,7 +100,7 @@ def test_one_added_row_is_observed(monkeypatch):
     row = Observation("seat_accel", "m/s^2", "seat acceleration", "seat_accel",
                       {"truck": 9.81, "seat_only": 9.81}, noise=None)
     monkeypatch.setattr(schema, "OBSERVATIONS", schema.OBSERVATIONS + (row,))
-    for env_id in ("SeatEnv/TruckSeat-v0", "SeatEnv/PaperSeat-v0"):
+    for env_id in ("SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1"):
         env = gym.make(env_id)
         assert env.observation_space.shape == (13,)
         assert env.unwrapped.observation_names[-1] == "seat_accel"
@@ -122,7 +122,7 @@ def test_a_row_with_an_unknown_source_is_refused(monkeypatch):
     row = Observation("oops", "1", "", "W.no_such_row", {"truck": 1.0})
     monkeypatch.setattr(schema, "OBSERVATIONS", schema.OBSERVATIONS + (row,))
     with pytest.raises(ValueError, match="oops.*W.no_such_row"):
-        gym.make("SeatEnv/TruckSeat-v0")
+        gym.make("SeatEnv/TruckSeat-v1")
 
 
 # ---------------------------------------------------------------------------- every entry's signal

@@ -131,13 +131,13 @@ def test_bilateral_is_the_default_and_bad_contact_is_named():
     with pytest.raises(ValueError, match="tire_contact.*'sticky'"):
         truck_step(state, col, np.vstack([z0, zd0]), np.vstack([z1, zd1]), np.zeros(1), DT, 4, tire_contact="sticky")
     with pytest.raises(ValueError, match="tire_contact"):
-        gym.make("SeatEnv/TruckSeat-v0", tire_contact="sticky")
+        gym.make("SeatEnv/TruckSeat-v1", tire_contact="sticky")
     with pytest.raises(ValueError, match="tire_contact"):
-        gym.make("SeatEnv/PaperSeat-v0", tire_contact="unilateral")
+        gym.make("SeatEnv/PaperSeat-v1", tire_contact="unilateral")
 
 
 def test_contact_rows_in_single_and_vector_infos_and_at_reset():
-    env = gym.make("SeatEnv/TruckSeatBump-v0", tire_contact="unilateral", episode_duration=1.3,
+    env = gym.make("SeatEnv/TruckSeatBump-v1", tire_contact="unilateral", episode_duration=1.3,
                    excitation_kwargs={"t_start": 0.01})
     env.reset(seed=0)
     lifted = 0.0
@@ -150,7 +150,7 @@ def test_contact_rows_in_single_and_vector_infos_and_at_reset():
     # the 5 cm bump at 10 m/s lifts the left tires; the chapter's tire damping peaks far above static
     assert em["tire_lift_off_time"] == pytest.approx(lifted, abs=1e-12) and lifted > 0.01
     assert em["peak_tire_force_ratio"] > 5.0
-    venv = gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=2, episode_duration=0.01)
+    venv = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=2, episode_duration=0.01)
     venv.reset(seed=0)
     for _ in range(10):
         _, _, _, trunc, info = venv.step(np.zeros((2, 1), dtype=np.float32))

@@ -16,6 +16,7 @@ import pytest
 
 import seat_env
 from seat_env.envs import TASK_DEFAULTS, TaskConfig, make_config
+from seat_env.envs.ids import parse_env_id
 from seat_env.params import ModelParams
 
 TASKS = tuple(TASK_DEFAULTS)
@@ -63,7 +64,7 @@ TASKS = tuple(TASK_DEFAULTS)
 ])
 def test_bad_option_raises_value_error_naming_it(kwargs, name):
     with pytest.raises(ValueError, match=name) as exc:
-        gym.make("SeatEnv/TruckSeat-v0", **kwargs)
+        gym.make("SeatEnv/TruckSeat-v1", **kwargs)
     assert "got" in str(exc.value)  # and the value
 
 
@@ -91,7 +92,7 @@ def test_accepted_values_are_normalised():
 def test_num_envs_must_be_a_positive_int():
     for bad in (True, 0, 2.0, "2"):
         with pytest.raises((ValueError, TypeError), match="num_envs"):
-            gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=bad)
+            gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=bad)
 
 
 # ---------------------------------------------------------------------------- actions
@@ -102,8 +103,8 @@ NON_NUMERIC = ["0.5", {"a": 0.5}, None, np.array(["0.5"]), np.array([0.5], dtype
 @pytest.mark.parametrize("bad", NON_NUMERIC, ids=lambda v: type(v).__name__ + str(getattr(v, "dtype", "")))
 @pytest.mark.parametrize("vector", [False, True])
 def test_non_numeric_action_raises_type_error_and_keeps_state(bad, vector):
-    env = gym.make_vec("SeatEnv/TruckSeatRandom-v0", num_envs=1) if vector else \
-        gym.make("SeatEnv/TruckSeatRandom-v0").unwrapped
+    env = gym.make_vec("SeatEnv/TruckSeatRandom-v1", num_envs=1) if vector else \
+        gym.make("SeatEnv/TruckSeatRandom-v1").unwrapped
     env.reset(seed=1)
     env.step(np.full((1, 1) if vector else 1, 0.3, np.float32))
     sim = env.sim
@@ -120,7 +121,7 @@ def test_non_numeric_action_raises_type_error_and_keeps_state(bad, vector):
                                  [1, 2], [True, 1, 2], np.array([[1, 2, 3]]), {0: 1}, (None, 1, 2)],
                          ids=repr)
 def test_vector_reset_seed_must_be_a_non_negative_int_or_a_sequence_of_them(bad):
-    env = gym.make_vec("SeatEnv/TruckSeat-v0", num_envs=3)
+    env = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=3)
     with pytest.raises(ValueError, match="seed"):
         env.reset(seed=bad)
 
@@ -157,7 +158,7 @@ def test_fuzz_options_give_clean_errors_or_a_working_env():
         kwargs = {f: _POOL[rng.integers(len(_POOL))] for f in fields}
         kwargs.setdefault("episode_duration", 0.02)
         try:
-            env = gym.make(f"SeatEnv/{task}-v0", **kwargs)
+            env = gym.make(parse_env_id(task)[0], **kwargs)
         except (TypeError, ValueError) as exc:
             assert _value_named(exc, kwargs), (task, kwargs, exc)
             continue
@@ -177,7 +178,7 @@ def test_fuzz_actions_give_clean_errors_and_never_corrupt_the_state():
     pool = NON_NUMERIC + [np.nan, [np.inf], np.zeros(3), 0.5, np.zeros((1, 1)), [0.2], np.array([7.0]),
                           np.array([-3], dtype=np.int8), np.float32(0.1), (0.4,), np.array([1e308])]
     for task in TASKS:
-        env = gym.make(f"SeatEnv/{task}-v0", episode_duration=0.05).unwrapped
+        env = gym.make(parse_env_id(task)[0], episode_duration=0.05).unwrapped
         env.reset(seed=0)
         for _ in range(60):
             a = pool[rng.integers(len(pool))]

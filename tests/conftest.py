@@ -1,0 +1,25 @@
+"""Shared test configuration: the ``legacy_id`` marker.
+
+The default run shows no warning a user should act on, so tests build the official ids. A test
+whose point is a ``-v0`` id (its ``exp(−c)`` reward, its registration staying unchanged) is
+marked ``legacy_id``: Gymnasium's "out of date" notice for those ids is expected there, and only
+there it is filtered.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+#: Gymnasium's deprecation notice for an id with a newer version (its text starts with a colour code).
+LEGACY_NOTICE = r"ignore:.*The environment SeatEnv/\w+-v0 is out of date:DeprecationWarning"
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "legacy_id: the test builds a -v0 id on purpose (its out-of-date notice "
+                                       "is filtered)")
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if item.get_closest_marker("legacy_id") is not None:
+            item.add_marker(pytest.mark.filterwarnings(LEGACY_NOTICE))
