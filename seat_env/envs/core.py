@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import action_array
 from .._views import ViewOwner
 from ..dynamics.common import stage_hermite_table
 from ..dynamics.truck import SMALL_BATCH
@@ -268,19 +269,14 @@ class SeatSimulation(ViewOwner):
     def validate_actions(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Check type, shape and finiteness; clip finite out-of-range values to [-1, 1].
 
-        A non-numeric action (a string, a mapping, None, an object or bool array) raises
-        ``TypeError``, a wrong shape or a non-finite value ``ValueError``, each naming the action
-        and the expected shape; nothing is changed then.
+        An array-like steps as its numpy value (:func:`seat_env._checks.action_array`: a torch
+        tensor detached, with or without grad; a list, a jax array, an ndarray subclass). A
+        non-numeric action (a string, a mapping, None, an object or bool array) raises
+        ``TypeError``, a wrong shape, a masked entry or a non-finite value ``ValueError``, each
+        naming the action and the expected shape; nothing is changed then.
         """
         expected = "(1,)" if self.n == 1 else f"({self.n}, 1)"
-        try:
-            raw = actions if isinstance(actions, np.ndarray) else np.asarray(actions)
-        except (TypeError, ValueError):
-            raw = None
-        if raw is None or raw.dtype.kind not in "iuf":
-            raise TypeError(f"action must be a real-valued array of shape {expected}, got {actions!r:.200} "
-                            f"({type(actions).__name__}{'' if raw is None else ', dtype ' + str(raw.dtype)})")
-        a = raw.astype(np.float64, copy=False)
+        a = action_array(actions, self.n).astype(np.float64, copy=False)
         if a.shape not in ((self.n, 1), (self.n,)) or (a.ndim == 1 and self.n != a.shape[0]):
             raise ValueError(f"action must have shape {expected}, got {np.shape(actions)}")
         a = a.reshape(self.n)

@@ -45,7 +45,9 @@ class SeatEnv(IndependentCopy, gym.Env):
     Action: ``Box(-1, 1, (1,), float32)`` — force ``a·max_force`` on ``PaperSeat``, spool command
     ``a·spool_travel`` on the truck tasks. Finite actions outside [-1, 1] are clipped
     (``info["action_clipped"]``); non-finite actions raise ``ValueError`` and leave the state
-    unchanged.
+    unchanged. Any array-like steps as its numpy value (a torch tensor as
+    ``.detach().cpu().numpy()``, gradients or not) or is refused with ``TypeError`` /
+    ``ValueError`` naming it (docs/environments.md, "Action").
 
     ``copy.copy``, ``copy.deepcopy``, ``pickle`` and ``cloudpickle`` give an independent env
     that steps bit-identically to this one from the same point (docs/environments.md,
