@@ -165,3 +165,198 @@ def test_no_helper_when_switched_off_or_when_the_kernels_are_compiled(monkeypatc
     monkeypatch.setenv(_compile_helper.ENV_SWITCH, "1")
     monkeypatch.setattr(_compile_helper, "is_cold", lambda dispatcher: False)
     assert _compile_helper.start("truck", step) is None
+
+
+# --- one helper per process and model ------------------------------------------------------------
+
+# A cold first use in a fresh process of the envs ``plan["make"]`` (ids, all made before any is
+# reset), each reset and stepped once; with ``plan["dummy_vec"]`` they are SB3's DummyVecEnv. With
+# ``plan["fork"]`` (ids), a process forked after the envs are made (and before any steps) makes,
+# resets and steps those. Helpers are counted where processes start: every subprocess.Popen whose
+# command runs the helper module, by model.
+COUNT_CHILD = textwrap.dedent("""
+    import json, multiprocessing, subprocess, sys, warnings
+    warnings.simplefilter("ignore")
+    launched = []
+    class CountingPopen(subprocess.Popen):
+        def __init__(self, args, *a, **k):
+            super().__init__(args, *a, **k)
+            if any("_compile_helper" in str(x) for x in args):
+                launched.append(self)
+    subprocess.Popen = CountingPopen
+    import numpy as np, gymnasium as gym, seat_env
+    from seat_env.envs import _shell
+
+    def use(ids, dummy_vec):
+        if dummy_vec:
+            from stable_baselines3.common.vec_env import DummyVecEnv
+            venv = DummyVecEnv([lambda i=i: gym.make(i) for i in ids])
+            venv.reset()
+            venv.step(np.zeros((len(ids), 1), dtype=np.float32))
+        else:
+            envs = [gym.make(i) for i in ids]
+            for env in envs:
+                env.reset(seed=1)
+                env.step(np.zeros(1, dtype=np.float32))
+
+    def shell_stats():
+        s = _shell._end_block.stats
+        return sum(s.cache_hits.values()), sum(s.cache_misses.values())
+
+    def forked(ids, conn):
+        del launched[:]  # the parent's, copied by the fork
+        use(ids, False)
+        conn.send({"launched": [p.args[-1] for p in launched], "shell": shell_stats()})
+
+    plan = json.loads(sys.argv[1])
+    if plan.get("fork"):
+        envs = [gym.make(i) for i in plan["make"]]
+        ctx = multiprocessing.get_context("fork")
+        recv, send = ctx.Pipe(duplex=False)
+        child = ctx.Process(target=forked, args=(plan["fork"], send))
+        child.start()
+        child_report = recv.recv()
+        child.join(timeout=600)
+        child_report["exitcode"] = child.exitcode
+    else:
+        use(plan["make"], plan.get("dummy_vec", False))
+        child_report = None
+    exits = [p.wait(timeout=300) for p in launched]
+    print(json.dumps({"launched": [p.args[-1] for p in launched], "helper_exit": exits, "shell": shell_stats(),
+                      "forked": child_report}))
+""")
+
+
+def _count_run(cache_dir, **plan):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
+    env[_compile_helper.ENV_SWITCH] = "1"
+    out = subprocess.run([sys.executable, "-c", COUNT_CHILD, json.dumps(plan)], env=env, capture_output=True,
+                         text=True, check=True, timeout=900).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+@needs_two_cpus
+def test_sixteen_envs_in_one_process_start_one_helper(tmp_path):
+    """RL Zoo's PPO layout: 16 gym.make envs in SB3's DummyVecEnv, made before any steps."""
+    run = _count_run(tmp_path, make=["SeatEnv/TruckSeat-v1"] * 16, dummy_vec=True)
+    assert run["launched"] == ["truck"] and run["helper_exit"] == [0]
+    assert run["shell"] == [1, 0]  # loaded from the helper's cache entry, not compiled here
+
+
+@needs_two_cpus
+def test_one_helper_per_model_two_tasks_of_one_model_share_it(tmp_path):
+    """Envs of two truck tasks and of the seat-only task, all made before any steps: one helper
+    for the truck model (the two truck tasks' shells are one specialisation), one for seat_only
+    (its own specialisation), and both shells are loaded from the cache, none compiled here."""
+    ids = ["SeatEnv/TruckSeat-v1", "SeatEnv/TruckSeatRoad-v0", "SeatEnv/PaperSeat-v1"] * 3
+    run = _count_run(tmp_path, make=ids)
+    assert sorted(run["launched"]) == ["seat_only", "truck"] and run["helper_exit"] == [0, 0]
+    assert run["shell"] == [2, 0]
+
+
+@needs_two_cpus
+def test_a_process_forked_after_a_helper_started_starts_none_and_loads_its_work(tmp_path):
+    """SB3's SubprocVecEnv with ``fork``, in a process that had made an env: the forked worker
+    starts no helper of its own and loads the shell the parent's helper compiled."""
+    run = _count_run(tmp_path, make=["SeatEnv/TruckSeat-v1"], fork=["SeatEnv/TruckSeat-v1"] * 2)
+    assert run["launched"] == ["truck"] and run["helper_exit"] == [0]
+    assert run["forked"] == {"launched": [], "shell": [1, 0], "exitcode": 0}
+
+
+class _RunningHelper:
+    """A stand-in helper that runs until ``end`` is called."""
+
+    def __init__(self, model):
+        self.model, self.returncode = model, None
+
+    def poll(self):
+        return self.returncode
+
+    def end(self):
+        self.returncode = 0
+
+
+@pytest.fixture
+def fresh_registry(monkeypatch):
+    """An empty helper registry and dispatcher waits, every kernel cold and two CPUs; ``launched``
+    lists the models whose helpers ``_launch`` was asked to start (stand-ins, not processes)."""
+    monkeypatch.setattr(_compile_helper, "_registry", _compile_helper._Registry())
+    monkeypatch.setattr(_jit, "_helpers", {})
+    monkeypatch.setattr(_compile_helper, "is_cold", lambda dispatcher: True)
+    monkeypatch.setattr(_compile_helper, "_usable_cpus", lambda: 2)
+    monkeypatch.setenv(_compile_helper.ENV_SWITCH, "1")
+    launched = []
+
+    def launch(model):
+        time.sleep(0.01)  # widen the window between the check and the registration
+        launched.append(model)
+        return _RunningHelper(model)
+
+    monkeypatch.setattr(_compile_helper, "_launch", launch)
+    return launched
+
+
+def test_concurrent_starts_launch_one_helper_per_model(fresh_registry):
+    import threading
+
+    calls = ["truck"] * 16 + ["seat_only"] * 4
+    barrier = threading.Barrier(len(calls))
+    got = [None] * len(calls)
+
+    def call(k):
+        barrier.wait()
+        got[k] = _compile_helper.start(calls[k], None)
+
+    threads = [threading.Thread(target=call, args=(k,)) for k in range(len(calls))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sorted(fresh_registry) == ["seat_only", "truck"]
+    assert all(h is got[0] for h in got[:16]) and all(h is got[16] for h in got[16:])
+    assert got[0].model == "truck" and got[16].model == "seat_only"
+
+
+def test_an_ended_helper_is_not_launched_again(fresh_registry):
+    helper = _compile_helper.start("truck", None)
+    assert _compile_helper.start("truck", None) is helper  # still running: the same one
+    helper.end()  # its work is in the cache, or it failed and this process compiles the shell itself
+    assert _compile_helper.start("truck", None) is None
+    assert fresh_registry == ["truck"]
+
+
+def test_the_shell_compile_of_each_model_waits_for_the_helpers(fresh_registry):
+    """The dispatcher holds one pending wait; with helpers of two models running, the first
+    compile's wait registers the next one for the other model's specialisation."""
+    from seat_env.envs._shell import _end_block
+
+    truck = _compile_helper.start("truck", None)
+    seat = _compile_helper.start("seat_only", None)
+    first = _jit._helpers.pop(_end_block)[0]  # what the first compile of a new specialisation does
+    assert first.poll() is None
+    second = _jit._helpers.pop(_end_block)[0]
+    assert second is not first and second.poll() is None
+    assert _end_block not in _jit._helpers  # two models, two waits
+    truck.end()
+    assert second.poll() is None  # the seat-only helper still runs
+    seat.end()
+    assert first.poll() == 0 and second.poll() == 0
+
+
+def test_a_forked_process_sees_the_inherited_helper_run_and_end(fresh_registry):
+    """Outside the process that launched it the helper is no child (``Popen.poll`` would say it had
+    ended at once); the forked process follows it through the pipe and launches none itself."""
+    helper = _compile_helper._spawn([sys.executable, "-c", "import time; time.sleep(1.5)"], dict(os.environ))
+    _compile_helper._registry.helpers["truck"] = helper
+    pid = os.fork()
+    if pid == 0:  # the forked process: report through the exit status only
+        code = 1
+        try:
+            running = _compile_helper.start("truck", None) is helper and helper.poll() is None
+            ended = helper.wait(timeout=30) == 0 and helper.poll() == 0
+            code = 0 if running and ended and _compile_helper.start("truck", None) is None and not fresh_registry else 2
+        finally:
+            os._exit(code)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+    assert helper.wait(timeout=30) == 0 and fresh_registry == []

@@ -12,6 +12,18 @@ the user's process, on reaching ``_end_block``, waits for it to appear there and
 (:func:`seat_env._jit.expect_from_helper`). If the helper fails or is late, the user's process
 compiles it itself, as without a helper.
 
+**One helper per process and model.** The shell's specialisation depends on the model only
+(``truck`` or ``seat_only``), not on the task or the number of envs, so a process starts at most
+one helper per model, however many envs it makes (16 ``gym.make`` envs in SB3's
+``DummyVecEnv`` start one, not 16 that share two cores with the compile they should speed up)
+and from however many threads (the check and the launch hold one lock). Envs of two tasks of one
+model share its helper; a truck task and a seat-only task start one each, since each needs its
+own specialisation. A process forked from one that started a helper (SB3's ``SubprocVecEnv``
+with ``fork``) inherits it: it starts none for that model and waits for the same helper, which it
+sees end through a pipe (the helper is not its child). A helper is not started again once it has
+ended: it has left its work in the cache, or it failed and the user's process compiles that part
+itself.
+
 ``SEAT_ENV_COMPILE_HELPER=0`` turns the helper off (the helper runs with it set, so it starts
 no helper of its own).
 """
@@ -19,8 +31,11 @@ no helper of its own).
 from __future__ import annotations
 
 import os
+import select
 import subprocess
 import sys
+import threading
+import time
 
 from numba.core import config
 
@@ -44,25 +59,134 @@ def _usable_cpus() -> int:
         return os.cpu_count() or 1
 
 
-def start(model: str, step_kernel) -> subprocess.Popen | None:
-    """Launch the helper for ``model`` (``"truck"``/``"seat_only"``) if ``step_kernel`` (the step
-    this process will run) and the shell are both still to be compiled, the helper is not
-    switched off and this process may use two CPUs. Returns the helper's process, or None."""
-    if os.environ.get(ENV_SWITCH, "1") == "0" or _usable_cpus() < 2:
+class _Helper:
+    """A launched helper: its process, and the read end of a pipe whose only write end the helper
+    holds (it never writes), so that the pipe reads end-of-file once the helper has exited. That
+    tells a process forked from the one that launched it, where the helper is not a child (and
+    ``Popen.poll`` would say it had ended at once), when it ends. ``poll`` and ``wait`` work as
+    ``Popen``'s; outside the launching process an ended helper's status reads 0 (unknown there)."""
+
+    def __init__(self, process: subprocess.Popen, fd: int):
+        self.process = process
+        self.pid = process.pid
+        self.returncode: int | None = None
+        self._fd = fd  # kept open for the process's life: a closed number could name another file
+        self._owner = os.getpid()
+
+    def _pipe_open(self) -> bool:
+        try:
+            if select.select([self._fd], [], [], 0)[0]:
+                return bool(os.read(self._fd, 4096))  # b"": end of file, the helper has exited
+        except OSError:
+            return False
+        return True
+
+    def poll(self) -> int | None:
+        if self.returncode is None:
+            if os.getpid() == self._owner:
+                self.returncode = self.process.poll()
+            elif not self._pipe_open():
+                self.returncode = 0
+        return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        if os.getpid() == self._owner:
+            self.returncode = self.process.wait(timeout)
+            return self.returncode
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while self.poll() is None:
+            if deadline is not None and time.monotonic() > deadline:
+                raise subprocess.TimeoutExpired(self.process.args, timeout)
+            time.sleep(0.02)
+        return self.returncode
+
+
+class _Registry:
+    """This process's helpers, one per model (inherited by a forked process), and how many waits
+    for a helper's shell have begun (:class:`_Wait`)."""
+
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.helpers: dict[str, _Helper] = {}
+        self.waits = 0
+
+
+_registry = _Registry()
+
+
+def _new_lock_after_fork() -> None:  # a lock held by another thread at the fork stays held in the child
+    _registry.lock = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_new_lock_after_fork)
+
+
+class _Wait:
+    """What a compile of ``_end_block`` waits on (:func:`seat_env._jit.expect_from_helper`): it
+    runs while any of this process's helpers does (the wait itself ends as soon as the
+    specialisation being compiled is in the cache). The dispatcher holds one such wait and drops
+    it when a compile of a new specialisation begins; when helpers of two models run, the wait
+    that begins first registers another for the other model's specialisation."""
+
+    def __init__(self):
+        self._begun = False
+
+    def poll(self) -> int | None:
+        helpers = list(_registry.helpers.values())
+        if not self._begun:
+            self._begun = True
+            _registry.waits += 1
+            if _registry.waits < len(helpers) and any(h.poll() is None for h in helpers):
+                expect_from_helper(_end_block, _Wait())
+        return None if any(h.poll() is None for h in helpers) else 0
+
+
+def _spawn(argv: list[str], env: dict) -> _Helper | None:
+    """Start ``argv`` as a helper: its output discarded, the write end of a :class:`_Helper`'s
+    pipe passed on to it. None if it cannot be started."""
+    read, write = os.pipe()
+    try:
+        process = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.DEVNULL, pass_fds=(write,))
+    except OSError:
+        os.close(read)
         return None
-    if not (is_cold(step_kernel) and is_cold(END_BLOCK_CALLS[model])):
-        return None
+    finally:
+        os.close(write)
+    return _Helper(process, read)
+
+
+def _launch(model: str) -> _Helper | None:
+    """Start the helper process for ``model`` (the one place a helper is started); None if no
+    interpreter could be started (then everything compiles here, as without a helper)."""
     env = dict(os.environ)
     env[ENV_SWITCH] = "0"
     if config.CACHE_DIR:  # set in this process, perhaps not through the environment
         env["NUMBA_CACHE_DIR"] = config.CACHE_DIR
-    try:
-        process = subprocess.Popen([sys.executable, "-m", __name__, model], env=env, stdin=subprocess.DEVNULL,
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    except OSError:  # no interpreter to start: compile everything here, as without a helper
+    return _spawn([sys.executable, "-m", __name__, model], env)
+
+
+def start(model: str, step_kernel) -> _Helper | None:
+    """The helper compiling the shell of ``model`` (``"truck"``/``"seat_only"``) for this
+    process, or None. Launches it if this process (or the one it was forked from) has not yet,
+    ``step_kernel`` (the step this process will run) and the shell are both still to be compiled,
+    the helper is not switched off and this process may use two CPUs; returns the one already
+    launched while it is still running. The returned object has ``Popen``'s ``poll``/``wait``."""
+    if os.environ.get(ENV_SWITCH, "1") == "0" or _usable_cpus() < 2:
         return None
-    expect_from_helper(_end_block, process)
-    return process
+    with _registry.lock:
+        helper = _registry.helpers.get(model)
+        if helper is not None:  # at most one per process and model, even once it has ended
+            return helper if helper.poll() is None else None
+        if not (is_cold(step_kernel) and is_cold(END_BLOCK_CALLS[model])):
+            return None
+        helper = _launch(model)
+        if helper is None:
+            return None
+        _registry.helpers[model] = helper
+        expect_from_helper(_end_block, _Wait())
+        return helper
 
 
 def _compile(model: str) -> None:
