@@ -10,7 +10,7 @@ CartPole: push right), resetting when an episode ends. Anchors measured in the s
 
 Every figure is the best of a few repeats after a warm-up (numba compiles on first call).
 ``--runs K`` measures everything K times and judges the goals by the median ratio of the runs
-(issue 13 asks for "the median of several runs in one session").
+(one run's ratio moves with the host's speed by up to ±30 %, CartPole's too).
 
     python benchmarks/bench_envs.py                    # ~1-2 min
     python benchmarks/bench_envs.py --quick            # < 30 s
@@ -68,11 +68,11 @@ SINGLE_IDS = ("SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeat
 
 
 # --------------------------------------------------------------------------- main
-#: The goals the summary judges: ``(what, row label, floor)``.
-GOALS = (("TruckSeat single env >= 2× CartPole", "gym.make(TruckSeat-v1)", 2.0),
-         ("TruckSeat single env >= 1.5× CartPole (issue 13's floor)", "gym.make(TruckSeat-v1)", 1.5),
-         ("PaperSeat single env >= 2× CartPole", "gym.make(PaperSeat-v1)", 2.0),
-         ("TruckSeat N=4096 >= 0.25× CartPole vector env (issue 13's floor)", "make_vec(TruckSeat, 4096)", 0.25))
+#: The goals the summary judges (docs/performance.md): ``(what, row label, floor)``.
+GOALS = (("TruckSeat single env >= 2× CartPole (goal)", "gym.make(TruckSeat-v1)", 2.0),
+         ("TruckSeat single env >= 1.5× CartPole (floor)", "gym.make(TruckSeat-v1)", 1.5),
+         ("PaperSeat single env >= 2× CartPole (goal)", "gym.make(PaperSeat-v1)", 2.0),
+         ("TruckSeat N=4096 >= 0.25× CartPole vector env (floor)", "make_vec(TruckSeat, 4096)", 0.25))
 
 
 def measure(repeats: int, target: float) -> dict[str, float]:
@@ -168,7 +168,7 @@ def main() -> None:
         runs.append(measure(repeats, target))
 
     summary = "the median of " + f"{args.runs} runs" if args.runs > 1 else "one run"
-    print(f"Goals ({summary}; the environments issue's 2×, issue 13's floors 1.5× and 0.25×):")
+    print(f"Goals ({summary}; docs/performance.md):")
     for what, label, floor in GOALS:
         values = [r[label] for r in runs]
         med = float(np.median(values))

@@ -6,7 +6,7 @@ Every field is in SI units and carries its provenance in the dataclass field met
 Sources
 -------
 * "chapter" — Happawana (2011), *Quantitative Feedback Theory and Sliding Mode Control*,
-  section 4, with the garbled parameter list read as ``shared/docs/seed-errata.md`` says.
+  section 4, with the garbled parameter list read as ``docs/chapter-errata.md`` says.
 * "Fialho & Balas (2002)" — I. Fialho, G. J. Balas, *Road adaptive active suspension design
   using linear parameter-varying gain-scheduling*, IEEE TCST 10(1), 43–54: the servo-hydraulic
   actuator of eqs. (35)–(36), in the lumped form ``alpha = 4 beta_e / V_t``,

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import math
 import sys
 from typing import Callable, Sequence
 
@@ -58,16 +57,12 @@ def _forward(name: str, argv: list[str]) -> int:
     return int(rc or 0)
 
 
-def _fmt(v: float) -> str:
-    return "—" if v is None or not math.isfinite(v) else f"{v:.4g}"
-
-
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from seat_env.envs import parse_env_id
     from seat_env.metrics import METRIC_UNITS
 
     from .compare import HEADLINE_METRICS
-    from .evaluate import evaluate, summarize
+    from .evaluate import evaluate, format_half_width, format_value, summarize
 
     env_kwargs = parse_set(args.set)
     env_id = parse_env_id(args.env)[0]
@@ -85,7 +80,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     print("| metric | unit | mean | 95 % CI ± | n |")
     print("| --- | --- | --- | --- | --- |")
     for k, (m, h, n) in stats.items():
-        print(f"| {k} | {METRIC_UNITS.get(k, '')} | {_fmt(m)} | {_fmt(h)} | {n} |")
+        print(f"| {k} | {METRIC_UNITS.get(k, '')} | {format_value(m, 4)} | {format_half_width(m, h, 4)} | {n} |")
     if args.out:
         print(f"episodes written to {args.out}")
     return 0
@@ -154,9 +149,17 @@ def _cmd_report(argv: list[str]) -> int:
     return report_main(argv)
 
 
-#: Subcommands with their own parser (train.sweep, train.report): name -> (handler, help).
+def _cmd_docs(argv: list[str]) -> int:
+    from .doc_tables import main as docs_main
+
+    return docs_main(argv)
+
+
+#: Subcommands with their own parser (train.sweep, train.report, train.doc_tables): name -> (handler, help).
 OWN_PARSER = {"sweep": (_cmd_sweep, "run a benchmark sweep on Ray Tune (docs/protocol.md)"),
-              "report": (_cmd_report, "tables and plots of a sweep's results (docs/protocol.md)")}
+              "report": (_cmd_report, "tables and plots of a sweep's results (docs/protocol.md)"),
+              "docs": (_cmd_docs, "regenerate the tables of README.md and docs/ from their sources (--check: "
+                                  "only say which are stale)")}
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -35,7 +35,7 @@ import seat_env
 from seat_env.envs import parse_env_id
 from seat_env.metrics import METRIC_UNITS, binned_transmissibility
 
-from .evaluate import _tqdm, evaluate, summarize, to_jsonable
+from .evaluate import _tqdm, below_rounding, evaluate, format_half_width, format_value, summarize, to_jsonable
 from .protocol import task_id
 
 __all__ = ["TASKS", "MASSES", "EVAL_SEED_BASE", "EVAL_SEEDS", "HEADLINE_METRICS", "REFERENCE",
@@ -137,12 +137,6 @@ def summarize_records(records: Iterable[Mapping[str, Any]], metrics: Sequence[st
     return rows
 
 
-def _fmt(v: float) -> str:
-    if v is None or not math.isfinite(v):
-        return "—"
-    return f"{v:.3g}"
-
-
 def markdown_tables(rows: Sequence[Mapping[str, Any]], reference: str = REFERENCE) -> str:
     """One Markdown table per (task, mass): policies × headline metrics, ``mean ± CI (ratio×)``."""
     metrics = list(dict.fromkeys(r["metric"] for r in rows))
@@ -155,7 +149,11 @@ def markdown_tables(rows: Sequence[Mapping[str, Any]], reference: str = REFERENC
                                                         -1 if k[1] is None else k[1])):
         pols = blocks[(env_id, mass)]
         n = max((r["n"] for p in pols.values() for r in p.values()), default=0)
-        out.append(f"### {env_id}, seat mass {_mass_label(mass)} (n = {n} episodes)\n")
+        finite = [r for p in pols.values() for r in p.values() if math.isfinite(r["mean"])]
+        alike = n > 1 and all(below_rounding(r["mean"], r["ci95"]) for r in finite)
+        note = "; every episode gives the same metrics to the digits shown (deterministic), so no ± is printed" \
+            if alike else ""
+        out.append(f"### {env_id}, seat mass {_mass_label(mass)} (n = {n} episodes{note})\n")
         head = "| policy | " + " | ".join(f"{m} ({METRIC_UNITS.get(m, '')})" for m in metrics) + " |"
         out.append(head)
         out.append("|" + " --- |" * (len(metrics) + 1))
@@ -166,14 +164,16 @@ def markdown_tables(rows: Sequence[Mapping[str, Any]], reference: str = REFERENC
                 if r is None or not math.isfinite(r["mean"]):
                     cells.append("—")
                     continue
-                c = f"{_fmt(r['mean'])} ± {_fmt(r['ci95'])}"
+                c = format_value(r["mean"]) if alike else \
+                    f"{format_value(r['mean'])} ± {format_half_width(r['mean'], r['ci95'])}"
                 if math.isfinite(r["ratio"]):
                     c += f" ({r['ratio']:.3g}×)"
                 cells.append(c)
             out.append(f"| {pol} | " + " | ".join(cells) + " |")
         out.append("")
     out.append(f"Cells: mean ± 95 % CI half width over the episodes (Student t); in parentheses the ratio of the "
-               f"mean to {reference}'s mean on the same task and mass. — : undefined (n = 1 for the CI, or no value).")
+               f"mean to {reference}'s mean on the same task and mass. ± 0: the half width is below the mean's last "
+               f"printed digit. — : undefined (n = 1 for the CI, or no value).")
     return "\n".join(out) + "\n"
 
 

@@ -206,39 +206,45 @@ class SensorNoise:
 
 @dataclass(frozen=True)
 class TaskConfig:
-    """All options of a seat task (the kwargs of ``gym.make``).
+    """All options of a seat task (the kwargs of ``gym.make``; docs/environments.md's options table
+    is generated from the attributes below).
 
     Attributes
     ----------
     model : ``"seat_only"`` (chapter sec. 4.3, ideal force actuator) or ``"truck"`` (5-DOF truck
         with the servo-hydraulic actuator; action = spool command).
-    excitation : name for :func:`seat_env.road.make_excitation` (``"sprung_sweep"``,
-        ``"road_sweep"``, ``"iso8608"``, ``"bump"``); ``excitation_kwargs`` its options (for
-        example ``{"amplitude": 0.02}``, ``{"road_class": "D", "speed": 25.0}``).
-    reference : ``"sine"`` (``x_hd = 0.05 sin(πt)``, sec. 4.2) or ``"zero"`` (isolation);
-        ``reference_kwargs`` its options.
+    excitation : name for :func:`seat_env.road.make_excitation`: ``"sprung_sweep"`` (seat-only
+        only), ``"road_sweep"``, ``"iso8608"``, ``"bump"`` (truck only).
+    excitation_kwargs : options of the excitation, merged over the task's (docs/excitation.md; for
+        example ``{"amplitude": 0.02}``, ``{"road_class": "D", "speed": 25.0}``); the kwargs
+        ``road_class``, ``speed`` and ``amplitude`` are shortcuts put into it.
+    reference : ``"sine"`` (``x_hd = 0.05 sin(πt)``, sec. 4.2) or ``"zero"`` (isolation).
+    reference_kwargs : options of the reference (``amplitude``, ``omega``).
     seat_force_law : seat-only model only: ``"linear"`` (sec. 4.3 state space) or
         ``"nonlinear"`` (eq. 34).
-    control_period : s; the policy acts every period (1 kHz as the chapter).
-    n_substeps : RK4 substeps per period (``None``: the analysed default of the model).
+    control_period : s; the policy acts once per period (1 kHz as the chapter).
+    n_substeps : RK4 substeps per period (``None``: the model's analysed default, 4 truck / 1
+        seat-only; under the literal sweep 8 / 2).
     episode_duration : s; ``truncated`` at the end.
     initial_state : seat-only ``(x_h, ẋ_h)`` at reset (m, m/s); truck tasks start at rest.
     max_force : N; seat-only action scale: ``force = action·max_force``.
     randomize : per-episode domain randomisation (``seat_env.params.RANDOMIZATION``).
-    params : the (nominal, and unless randomised also true) :class:`ModelParams`.
-    seat_mass : kg; overrides the true driver-plus-seat mass (the controller's nominal stays).
+    params : the nominal (and, unless randomised, true) :class:`ModelParams`.
+    seat_mass : kg; overrides the true driver-plus-seat mass (the controller's nominal stays); with
+        ``randomize=True`` the mass stays this value and the other parameters are drawn exactly as
+        without it.
     sensor_noise : ``False``, ``True`` (defaults of :class:`SensorNoise`) or a SensorNoise/dict.
     action_delay : control periods between the policy's action and its application (0 or 1+).
     observation_mode : ``"measured"`` (what a real seat controller measures) or ``"full_state"``
         (measured plus the simulator's internal state, for analysis).
-    reward_weights : :class:`RewardWeights` or a dict of its fields.
+    reward_weights : :class:`RewardWeights` or a dict of its fields (merged over the version's).
     terminate_on_end_stop : end the episode (with the termination penalty) when
-        ``|stroke| > stroke_limit``.
+        ``abs(stroke) > stroke_limit`` (0.1 m).
     t_reach : s; start of the evaluation window of the episode metrics (reaching phase before).
-    chattering_cutoff_hz : Hz; ``f_c`` of the chattering-energy metric.
+    chattering_cutoff_hz : Hz; ``f_c`` of the chattering-energy metric (below Nyquist).
     tire_contact : truck tasks: ``"bilateral"`` (the chapter's tire law, which can pull on the
-        road) or ``"unilateral"`` (a tire's contact load never goes below zero: it lifts off;
-        docs/model.md, "Tire contact").
+        road) or ``"unilateral"`` (a tire's contact load never goes below zero: it lifts off and
+        lands again; docs/model.md, "Tire contact").
     """
 
     model: str = "truck"

@@ -1,6 +1,6 @@
 # The published sweep (docs/results.md): the protocol's short tier (50 000 decisions) on every
 # official task, training seeds 0-4, scored on the test seeds, plus the six reference policies.
-# Sized for one 2-core machine in about an hour: the off-policy learners (SAC, TD3) take one
+# Its trials recorded 4.6 h of one worker on the 2-core VM (docs/results.md, "Cost"): the off-policy learners (SAC, TD3) take one
 # gradient step per 16 decisions here (their configs' 1 per 4 would triple the sweep's cost);
 # PPO and residual PPO run their configs as shipped. The protocol's standard tier is
 # train/sweeps/standard.yaml.

@@ -1,0 +1,95 @@
+"""The docs cannot drift: every table of the README and ``docs/`` that restates the code or the
+results is a generated region (``seat-env docs``, ``train.doc_tables``), and a committed doc that
+differs from what its source gives fails here. Also the front door's own rules: the README is a
+newcomer's page (short, no work history)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from train import doc_tables
+from train.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = doc_tables.doc_files()
+
+
+@pytest.mark.parametrize("path", DOCS, ids=[p.relative_to(ROOT).as_posix() for p in DOCS])
+def test_every_generated_region_is_current(path):
+    assert doc_tables.stale_regions(path) == [], "run `seat-env docs` and commit what it rewrites"
+
+
+def test_the_tables_that_restate_the_code_and_results_are_generated():
+    specs = {m["spec"].split()[0] for p in DOCS for m in doc_tables._REGION.finditer(p.read_text(encoding="utf-8"))}
+    assert specs == set(doc_tables.GENERATORS)  # every generator is used, none is dead
+    text = {p.name: p.read_text(encoding="utf-8") for p in DOCS}
+    for name, spec in (("environments.md", "observations PaperSeat"), ("environments.md", "observations TruckSeat"),
+                       ("training.md", "shipped_agents"), ("README.md", "task_ids"),
+                       ("results.md", "run_times docs/results/standard"), ("results.md", "run_times docs/results/short")):
+        assert f"<!-- generated: {spec} (seat-env docs) -->" in text[name], (name, spec)
+
+
+def test_a_stale_region_is_named_and_rewritten(tmp_path):
+    doc = tmp_path / "x.md"
+    body = doc_tables.official_ids()
+    doc.write_text(f"Tasks:\n  <!-- generated: official_ids (seat-env docs) -->\n  stale text\n"
+                   f"  <!-- end generated -->\nafter\n", encoding="utf-8")
+    assert doc_tables.stale_regions(doc) == ["official_ids"]
+    fresh = doc_tables.render(doc.read_text(encoding="utf-8"))
+    assert fresh == f"Tasks:\n  <!-- generated: official_ids (seat-env docs) -->\n  {body}\n  <!-- end generated -->\nafter\n"
+    doc.write_text(fresh, encoding="utf-8")
+    assert doc_tables.stale_regions(doc) == []
+
+
+def test_the_observation_tables_are_the_schema_s():
+    from seat_env.envs import make_config, observation_table
+
+    for task in ("PaperSeat", "TruckSeat"):
+        rows = observation_table(make_config(task, observation_mode="full_state"))
+        table = doc_tables.observations(task)
+        assert len([line for line in table.splitlines() if re.match(r"\| \d+ \|", line)]) == len(rows)
+        assert f"| {len(rows) - 1} | `{rows[-1]['name']}` | {rows[-1]['unit']} |" in table
+
+
+def test_the_shipped_agents_table_has_every_agent():
+    from train import agents
+
+    table = doc_tables.shipped_agents()
+    assert [re.match(r"\| `(\w+)` \|", line)[1] for line in table.splitlines()[2:]] == agents.available()
+
+
+@pytest.mark.parametrize("text, error", [
+    ("<!-- generated: no_such_table (seat-env docs) -->\n<!-- end generated -->\n", "unknown generated region 'no_such_table'"),
+    ("a\n<!-- generated: official_ids (seat-env docs) -->\nno end\n", r"x.md:2: a generated region without its closing"),
+    ("  <!-- generated: official_ids (seat-env docs) -->\n<!-- end generated -->\n", "x.md:1: a generated region without"),
+    ("<!-- generated: observations NoSuchTask (seat-env docs) -->\n<!-- end generated -->\n",
+     "region 'observations NoSuchTask': unknown task 'NoSuchTask'"),
+    ("<!-- generated: per_task short (seat-env docs) -->\n<!-- end generated -->\n", "column 'short': expected FOLDER:ALGORITHM"),
+])
+def test_a_bad_region_is_refused_naming_it(text, error):
+    with pytest.raises(ValueError, match=error):
+        doc_tables.render(text, "x.md")
+
+
+def test_seat_env_docs_check_passes_on_the_committed_docs(capsys):
+    assert main(["docs", "--check"]) == 0
+    assert "every generated region is current" in capsys.readouterr().out
+
+
+def test_the_shipped_results_keep_their_sweep_file():
+    """A shipped results folder resumes only with the very sweep file it was run from (byte for byte)."""
+    for stamp in (ROOT / "docs" / "results").glob("*/sweep.yaml"):
+        source = ROOT / "train" / "sweeps" / stamp.name.replace("sweep.yaml", f"{stamp.parent.name}.yaml")
+        assert source.read_bytes() == stamp.read_bytes(), stamp.parent.name
+
+
+def test_the_readme_is_a_front_door():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert len(readme.splitlines()) <= 160
+    for path in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        text = path.read_text(encoding="utf-8")
+        history = re.findall(r"\bissue *#?\d+|\bsessions?\b", text, re.I)
+        assert not history, (path.name, history[:3])

@@ -1,0 +1,375 @@
+"""``seat-env docs [--check]``: the tables of the README and ``docs/`` that restate the code or the results.
+
+A generated region of a Markdown file is written between two comment lines (indented alike
+inside a list item, and then so is what is generated)::
+
+    <!-- generated: NAME ARG... (seat-env docs) -->
+    ...what GENERATORS[NAME](*ARGS) returns...
+    <!-- end generated -->
+
+``seat-env docs`` rewrites every such region of ``README.md`` and ``docs/*.md`` from its source (the
+task declarations, the observation schema, the shipped agents' sidecars, the shipped results files
+and their reports); ``--check`` writes nothing and exits 1 naming each stale region. A default
+test runs the check, so a doc cannot drift from what it restates.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+__all__ = ["ROOT", "GENERATORS", "doc_files", "render", "stale_regions", "main"]
+
+ROOT = Path(__file__).resolve().parents[1]
+_REGION = re.compile(r"^(?P<open>(?P<indent>[ \t]*)<!-- generated: (?P<spec>[^()>]*?) \(seat-env docs\) -->\n)"
+                     r"(?P<body>.*?)(?P<close>^(?P=indent)<!-- end generated -->)", re.S | re.M)
+
+
+def _rel(path: Path) -> str:
+    return path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
+
+
+# --------------------------------------------------------------------------- the tasks and their ids
+def task_ids() -> str:
+    """Every task: its official id (the protocol's), every registered id, what it is."""
+    from seat_env.envs import REGISTERED_IDS
+
+    from .compare import TASK_DESCRIPTIONS
+    from .protocol import OFFICIAL_TASKS
+
+    rows = ["| task | official id | registered ids | what it is |", "| --- | --- | --- | --- |"]
+    for task, official in OFFICIAL_TASKS.items():
+        ids = sorted((i for i in REGISTERED_IDS if i.rsplit("-v", 1)[0] == f"SeatEnv/{task}"),
+                     key=lambda i: int(i.rsplit("-v", 1)[1]))
+        rows.append(f"| {task} | `{official}` | {', '.join(f'`{i}`' for i in ids)} | {TASK_DESCRIPTIONS[task]} |")
+    return "\n".join(rows)
+
+
+def _field_meanings(cls: type) -> dict[str, str]:
+    """``{attribute: meaning}`` from a class docstring's numpydoc ``Attributes`` section, in Markdown."""
+    doc = cls.__doc__.split("----------\n", 1)[1]
+    found: dict[str, str] = {}
+    name = None
+    for line in doc.splitlines():
+        m = re.match(r"    (\w+) : (.*)", line)
+        if m:
+            name, found[m[1]] = m[1], m[2]
+        elif name and line.startswith("        "):
+            found[name] += " " + line.strip()
+    return {k: re.sub(r":\w+:`~?([^`]+)`", r"`\1`", v).replace("``", "`").replace("|", "\\|")
+            for k, v in found.items()}
+
+
+def _show(value) -> str:
+    """A config value as a user would write it: a dataclass by the fields that differ from its defaults."""
+    import dataclasses
+
+    if dataclasses.is_dataclass(value):
+        base = type(value)()
+        diff = [f"{f.name}={getattr(value, f.name)!r}" for f in dataclasses.fields(value)
+                if getattr(value, f.name) != getattr(base, f.name)]
+        return f"{type(value).__name__}({', '.join(diff)})"
+    if isinstance(value, dict):
+        return json.dumps(value)
+    return json.dumps(value) if isinstance(value, str) else repr(value)
+
+
+def task_options() -> str:
+    """Every option (``TaskConfig`` field): its meaning (the class's docstring) and its default in
+    the official version of each task."""
+    import dataclasses
+
+    from seat_env.envs import SensorNoise, TaskConfig, make_config
+
+    from .protocol import OFFICIAL_TASKS
+
+    configs = {t: make_config(t, version=int(i.rsplit("-v", 1)[1])) for t, i in OFFICIAL_TASKS.items()}
+    meanings = _field_meanings(TaskConfig)
+    out = ["| kwarg | meaning | " + " | ".join(f"{t} (`-v{i.rsplit('-v', 1)[1]}`)" for t, i in OFFICIAL_TASKS.items()) + " |",
+           "|---|---|" + "---|" * len(configs)]
+    for f in dataclasses.fields(TaskConfig):
+        cells = []
+        for cfg in configs.values():
+            v = getattr(cfg, f.name)
+            if f.name == "sensor_noise":  # stored as None or the noise levels; written as the kwarg
+                v = False if v is None else (True if v == SensorNoise() else v)
+            cells.append(f"`{_show(v)}`")
+        out.append(f"| `{f.name}` | {meanings[f.name]} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def official_ids() -> str:
+    """The official ids as one line of text."""
+    from .protocol import OFFICIAL_TASKS
+
+    return ", ".join(f"`{i}`" for i in OFFICIAL_TASKS.values())
+
+
+def observations(task: str) -> str:
+    """The observation rows of ``task`` in full-state mode, marking where the measured rows end."""
+    from seat_env.envs import make_config, observation_table
+
+    measured = len(observation_table(make_config(task)))
+    rows = observation_table(make_config(task, observation_mode="full_state"))
+    extra = (f"row {measured}" if len(rows) == measured + 1 else f"rows {measured}–{len(rows) - 1}")
+    out = [f"Measured: rows 0–{measured - 1}; `observation_mode=\"full_state\"` adds {extra}.", "",
+           "| index | name | unit | scale | description |", "|---|---|---|---|---|"]
+    out += [f"| {r['index']} | `{r['name']}` | {r['unit']} | {r['scale']:g} | {r['description']} |" for r in rows]
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------- shipped agents
+def shipped_agents() -> str:
+    """One row per shipped agent, from its sidecar: the run it is, and the seeds it was picked from."""
+    from . import agents
+
+    out = ["| name | task | method (sweep) | chosen seed | validation scores of the seeds | its test score | "
+           "test IQM of the seeds [95 % CI] |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for name in agents.available():
+        meta = json.loads(agents.resolve(name).with_suffix(".json").read_text(encoding="utf-8"))
+        sel, sweep = meta["selection"], meta["sweep"]
+        per = sorted(sel["per_seed"], key=lambda s: s["seed"])
+        val = ", ".join(f"**{s['validation_score']:.3f}**" if s["seed"] == sel["chosen_seed"]
+                        else f"{s['validation_score']:.3f}" for s in per)
+        iqm = sel["test_score_across_seeds"]["IQM"]
+        out.append(f"| `{name}` | `{meta['env_id']}` | `{sweep['algorithm']}` (`{sweep['dir']}`) | {sel['chosen_seed']} "
+                   f"| {val} (seeds {per[0]['seed']}–{per[-1]['seed']}) | {sel['test_score_of_chosen']:.3f} "
+                   f"| {_num(iqm[0])} [{_num(iqm[1])}, {_num(iqm[2])}] |")
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------- shipped results
+def _num(v: float | None, digits: int = 3) -> str:
+    return "—" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
+
+
+def _report_section(folder: str, heading: str) -> list[str]:
+    """The lines of one section of a shipped report (``DIR/report/report.md``, itself tested to be
+    what its results file gives), without its heading and blank edges."""
+    text = (ROOT / folder / "report" / "report.md").read_text(encoding="utf-8")
+    m = re.search(rf"^## {re.escape(heading)}\n(.*?)(?=^## |\Z)", text, re.S | re.M)
+    if m is None:
+        raise ValueError(f"{folder}/report/report.md has no section {heading!r}")
+    return m.group(1).strip("\n").splitlines()
+
+
+def _table_rows(lines: Sequence[str]) -> list[list[str]]:
+    """The body rows of the first Markdown table in ``lines``, as lists of stripped cells."""
+    rows = [[c.strip() for c in line.strip().strip("|").split("|")] for line in lines if line.startswith("|")]
+    return rows[2:]
+
+
+def _report(folder: str) -> tuple[dict[str, dict[str, list[str]]], dict[str, dict[str, dict[str, str]]]]:
+    """A shipped report as ``(aggregate, per_task)``: ``aggregate[algo]`` the cells of its aggregate
+    row (runs, IQM, mean, median, P(improvement)); ``per_task[task][algo]`` the cells of its task
+    row by the report's own column names."""
+    from .protocol import OFFICIAL_TASKS
+
+    path = f"docs/results/{folder}"
+    aggregate = {r[0]: r[1:] for r in _table_rows(_report_section(path, "Aggregate over tasks and seeds"))}
+    per_task = {}
+    for task in OFFICIAL_TASKS:
+        lines = _report_section(path, task)
+        head = [c.strip() for c in next(x for x in lines if x.startswith("|")).strip("|").split("|")]
+        per_task[task] = {r[0]: dict(zip(head[1:], r[1:])) for r in _table_rows(lines)}
+    return aggregate, per_task
+
+
+def _columns(specs: Sequence[str]) -> list[tuple[str, str, str]]:
+    """``FOLDER:ALGO`` arguments (FOLDER under docs/results/) as ``(folder, algo, label)``; the label
+    names the folder only where the columns come from more than one."""
+    cols = []
+    for spec in specs:
+        folder, sep, algo = spec.partition(":")
+        if not sep or not folder or not algo:
+            raise ValueError(f"column {spec!r}: expected FOLDER:ALGORITHM, e.g. short:ppo_residual")
+        cols.append((folder, algo))
+    several = len({f for f, _ in cols}) > 1
+    return [(f, a, f"`{a}` ({f})" if several else f"`{a}`") for f, a in cols]
+
+
+def _cell(row: Mapping[str, str] | None, better_key: str) -> str:
+    if row is None:
+        return "—"
+    seeds, failed = row["seeds"], int(row["failed"])
+    fail = f"; {failed} of {seeds} fail" if failed else ""
+    return f"{row['score IQM [95 % CI]']}, {row[better_key]}{fail}"
+
+
+def per_task(*specs: str) -> str:
+    """Per task, the score IQM [95 % CI] of each ``FOLDER:ALGO`` over its seeds, how many of the seeds
+    beat the reference on all four target metrics, and failed runs; then the aggregate row."""
+    from .protocol import OFFICIAL_TASKS, REFERENCE
+
+    cols = _columns(specs)
+    reports = {f: _report(f) for f in {f for f, _, _ in cols}}
+    better = f"seeds better than {REFERENCE} on all four"
+    out = [f"Each cell: the score's IQM over the training seeds [95 % CI], how many seeds beat `{REFERENCE}` on "
+           f"all four target metrics, and failed runs; the last row aggregates over the five tasks.", "",
+           "| task | " + " | ".join(label for _, _, label in cols) + " |", "| --- |" + " --- |" * len(cols)]
+    for task in OFFICIAL_TASKS:
+        out.append(f"| {task} | " + " | ".join(_cell(reports[f][1][task].get(a), better) for f, a, _ in cols) + " |")
+    agg = [reports[f][0].get(a) for f, a, _ in cols]
+    out.append("| **all five** | " + " | ".join("—" if r is None else f"IQM {r[1]}, mean {r[2]}, P(improvement) {r[4]}"
+                                                for r in agg) + " |")
+    return "\n".join(out)
+
+
+def task_ratios(spec: str) -> str:
+    """Per task, one ``FOLDER:ALGO``'s score IQM and its per-metric ratios to the reference (geometric
+    mean over the seeds; > 1 is better than the reference)."""
+    from .protocol import OFFICIAL_TASKS, REFERENCE, SCORE_METRICS
+
+    (folder, algo, _), = _columns([spec])
+    _, tasks = _report(folder)
+    better = f"seeds better than {REFERENCE} on all four"
+    out = ["| task | score IQM [95 % CI] | " + " | ".join(SCORE_METRICS) + " | seeds better on all four |",
+           "| --- | --- |" + " --- |" * len(SCORE_METRICS) + " --- |"]
+    for task in OFFICIAL_TASKS:
+        row = tasks[task].get(algo)
+        if row is not None:
+            out.append(f"| {task} | {row['score IQM [95 % CI]']} | "
+                       + " | ".join(row[f"{k} ratio"] for k in SCORE_METRICS) + f" | {row[better]} |")
+    return "\n".join(out)
+
+
+def aggregate(*specs: str) -> str:
+    """The aggregate rows of some ``FOLDER:ALGO`` (IQM, mean, median, P(improvement) over tasks and seeds)."""
+    from .protocol import REFERENCE
+
+    cols = _columns(specs)
+    out = [f"| method | runs | IQM | mean | median | P(improvement over {REFERENCE}) |",
+           "| --- | --- | --- | --- | --- | --- |"]
+    for f, a, label in cols:
+        r = _report(f)[0].get(a)
+        if r is None:
+            raise ValueError(f"docs/results/{f}: no aggregate row for {a!r}")
+        out.append(f"| {label} | " + " | ".join(r) + " |")
+    return "\n".join(out)
+
+
+def results_aggregate(folder: str) -> str:
+    """The aggregate table of a shipped sweep's report: IQM, mean, median and P(improvement)."""
+    return "\n".join(line for line in _report_section(folder, "Aggregate over tasks and seeds"))
+
+
+def results_summary(folder: str) -> str:
+    """The README's short form of a sweep's aggregate: runs, IQM and P(improvement) per method."""
+    lines = [line for line in _report_section(folder, "Aggregate over tasks and seeds") if line.startswith("|")]
+    out = ["| method | runs | score IQM [95 % CI] | P(run scores above `smc_qft`) [95 % CI] |",
+           "| --- | --- | --- | --- |"]
+    for line in lines[2:]:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        out.append(f"| `{cells[0]}` | {cells[1]} | {cells[2]} | {cells[5]} |")
+    return "\n".join(out)
+
+
+def run_times(folder: str) -> str:
+    """Wall time per run of each method of a shipped sweep, from its results file."""
+    from .report import score_table
+    from .sweep import read_results
+
+    _, table = score_table(read_results(ROOT / folder))
+    out = ["| method | runs | s per run: min–max (mean) | all runs, h of one worker |", "| --- | --- | --- | --- |"]
+    runs = hours = 0
+    for algo, per in sorted(table.items()):
+        walls = [r["wall_time_s"] for recs in per.values() for r in recs
+                 if r.get("wall_time_s") is not None and r.get("wall_time_complete", True)]
+        n = sum(len(recs) for recs in per.values())
+        runs += n
+        if not walls:
+            out.append(f"| `{algo}` | {n} | — | — |")
+            continue
+        gone = n - len(walls)
+        left_out = f" ({gone} resumed run{'s' * (gone > 1)} without a complete time left out)" if gone else ""
+        out.append(f"| `{algo}` | {n} | {min(walls):.0f}–{max(walls):.0f} ({sum(walls) / len(walls):.0f}){left_out} "
+                   f"| {sum(walls) / 3600:.2f} |")
+        hours += sum(walls) / 3600
+    out.append(f"| all | {runs} | | {hours:.1f} |")
+    return "\n".join(out)
+
+
+#: What a region may ask for, by name; each returns the region's Markdown from its source.
+GENERATORS: dict[str, Callable[..., str]] = {
+    "task_ids": task_ids,
+    "official_ids": official_ids,
+    "task_options": task_options,
+    "observations": observations,
+    "shipped_agents": shipped_agents,
+    "results_aggregate": results_aggregate,
+    "results_summary": results_summary,
+    "run_times": run_times,
+    "per_task": per_task,
+    "task_ratios": task_ratios,
+    "aggregate": aggregate,
+}
+
+
+def doc_files() -> list[Path]:
+    """The Markdown files whose regions ``seat-env docs`` keeps: the README and ``docs/*.md``."""
+    return [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+
+
+def render(text: str, where: str = "<text>") -> str:
+    """``text`` with every generated region rewritten from its source; an unknown generator or a
+    wrong argument raises ``ValueError`` naming the file and the region."""
+    def fill(m: re.Match) -> str:
+        name, *args = m["spec"].split()
+        if name not in GENERATORS:
+            raise ValueError(f"{where}: unknown generated region {name!r}; known: {sorted(GENERATORS)}")
+        try:
+            body = GENERATORS[name](*args)
+        except (TypeError, ValueError, OSError, KeyError) as exc:
+            raise ValueError(f"{where}: region {m['spec']!r}: {exc}") from exc
+        body = "\n".join(m["indent"] + line if line else line for line in body.split("\n"))
+        return f"{m['open']}{body}\n{m['close']}"
+
+    opened = [m.start() for m in re.finditer(r"<!-- generated:", text)]
+    matched = [m.start("open") + len(m["indent"]) for m in _REGION.finditer(text)]
+    for at in sorted(set(opened) - set(matched)):
+        raise ValueError(f"{where}:{text.count(chr(10), 0, at) + 1}: a generated region without its closing "
+                         f"'<!-- end generated -->' at the same indentation, or a malformed opening line "
+                         f"(expected '<!-- generated: NAME ARG... (seat-env docs) -->')")
+    return _REGION.sub(fill, text)
+
+
+def stale_regions(path: Path) -> list[str]:
+    """The specs of the regions of ``path`` whose text differs from what their source gives."""
+    text = path.read_text(encoding="utf-8")
+    fresh = render(text, _rel(path))
+    if fresh == text:
+        return []
+    now = {m["spec"]: m["body"] for m in _REGION.finditer(fresh)}
+    return [m["spec"] for m in _REGION.finditer(text) if now.get(m["spec"]) != m["body"]]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="seat-env docs", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--check", action="store_true", help="write nothing; exit 1 naming every stale region")
+    args = ap.parse_args(argv)
+    stale = []
+    try:
+        for path in doc_files():
+            regions = stale_regions(path)
+            if not regions:
+                continue
+            stale += [f"{_rel(path)}: {spec}" for spec in regions]
+            if not args.check:
+                path.write_text(render(path.read_text(encoding="utf-8"), _rel(path)), encoding="utf-8")
+    except ValueError as exc:
+        print(f"seat-env docs: error: {exc}", file=sys.stderr)
+        return 2
+    verb = "stale" if args.check else "rewritten"
+    for s in stale:
+        print(f"{verb}: {s}")
+    print(f"seat-env docs: {len(stale)} region(s) {verb}" if stale else "seat-env docs: every generated region is current")
+    return 1 if stale and args.check else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
