@@ -60,7 +60,10 @@ class CompiledOnlyDispatcher(CPUDispatcher):
         the on-disk cache or the helper has ended, so that this process loads it instead of
         compiling it a second time."""
         if self in _helpers and tuple(sigutils.normalize_signature(sig)[0]) not in self.overloads:
-            _wait_for_cache(self, sig, *_helpers.pop(self))
+            process, deadline = _helpers[self]
+            _wait_for_cache(self, sig, process, deadline)
+            if process.poll() is not None:  # ended: a later specialisation compiles without waiting
+                del _helpers[self]
         return super().compile(sig)
 
 
@@ -97,10 +100,11 @@ _helpers: dict = {}
 
 
 def expect_from_helper(dispatcher, process, timeout: float = 120.0) -> None:
-    """Register that ``process`` (a ``subprocess.Popen``) is compiling ``dispatcher`` (a
-    compiled-only kernel) into the shared numba cache: this process's own compile of it waits
-    for that, up to ``timeout`` seconds, and then loads it (or compiles it after all, if the
-    helper failed or is late)."""
+    """Register that ``process`` (anything with ``Popen``'s ``poll``) is compiling ``dispatcher``
+    (a compiled-only kernel) into the shared numba cache: while it runs, this process's own
+    compile of a new specialisation of it waits until that specialisation is in the cache, up to
+    ``timeout`` seconds, and then loads it (or compiles it after all, if the helper failed or is
+    late)."""
     _helpers[dispatcher] = (process, time.monotonic() + timeout)
 
 

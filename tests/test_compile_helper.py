@@ -326,21 +326,18 @@ def test_an_ended_helper_is_not_launched_again(fresh_registry):
 
 
 def test_the_shell_compile_of_each_model_waits_for_the_helpers(fresh_registry):
-    """The dispatcher holds one pending wait; with helpers of two models running, the first
-    compile's wait registers the next one for the other model's specialisation."""
+    """One wait serves the helpers of both models: it runs while either does (each compile of a
+    new specialisation waits until its own is in the cache), and ends when both have."""
     from seat_env.envs._shell import _end_block
 
     truck = _compile_helper.start("truck", None)
     seat = _compile_helper.start("seat_only", None)
-    first = _jit._helpers.pop(_end_block)[0]  # what the first compile of a new specialisation does
-    assert first.poll() is None
-    second = _jit._helpers.pop(_end_block)[0]
-    assert second is not first and second.poll() is None
-    assert _end_block not in _jit._helpers  # two models, two waits
+    wait = _jit._helpers[_end_block][0]
+    assert wait.poll() is None
     truck.end()
-    assert second.poll() is None  # the seat-only helper still runs
+    assert wait.poll() is None  # the seat-only helper still runs
     seat.end()
-    assert first.poll() == 0 and second.poll() == 0
+    assert wait.poll() == 0
 
 
 def test_a_forked_process_sees_the_inherited_helper_run_and_end(fresh_registry):

@@ -102,13 +102,11 @@ class _Helper:
 
 
 class _Registry:
-    """This process's helpers, one per model (inherited by a forked process), and how many waits
-    for a helper's shell have begun (:class:`_Wait`)."""
+    """This process's helpers, one per model (inherited by a forked process)."""
 
     def __init__(self):
         self.lock = threading.Lock()
         self.helpers: dict[str, _Helper] = {}
-        self.waits = 0
 
 
 _registry = _Registry()
@@ -122,24 +120,15 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_new_lock_after_fork)
 
 
-class _Wait:
+class _AnyHelper:
     """What a compile of ``_end_block`` waits on (:func:`seat_env._jit.expect_from_helper`): it
-    runs while any of this process's helpers does (the wait itself ends as soon as the
-    specialisation being compiled is in the cache). The dispatcher holds one such wait and drops
-    it when a compile of a new specialisation begins; when helpers of two models run, the wait
-    that begins first registers another for the other model's specialisation."""
+    runs while any of this process's helpers does. Each compile of a new specialisation waits
+    until its own is in the cache (a truck and a seat-only helper each write theirs), so one wait
+    serves the helpers of both models."""
 
-    def __init__(self):
-        self._begun = False
-
-    def poll(self) -> int | None:
-        helpers = list(_registry.helpers.values())
-        if not self._begun:
-            self._begun = True
-            _registry.waits += 1
-            if _registry.waits < len(helpers) and any(h.poll() is None for h in helpers):
-                expect_from_helper(_end_block, _Wait())
-        return None if any(h.poll() is None for h in helpers) else 0
+    @staticmethod
+    def poll() -> int | None:
+        return None if any(h.poll() is None for h in list(_registry.helpers.values())) else 0
 
 
 def _spawn(argv: list[str], env: dict) -> _Helper | None:
@@ -185,7 +174,7 @@ def start(model: str, step_kernel) -> _Helper | None:
         if helper is None:
             return None
         _registry.helpers[model] = helper
-        expect_from_helper(_end_block, _Wait())
+        expect_from_helper(_end_block, _AnyHelper())
         return helper
 
 
