@@ -22,7 +22,6 @@ import numpy as np
 import pytest
 from bitwise import assert_same_bits
 
-import seat_env
 from seat_env.envs import TASK_DEFAULTS, parse_env_id
 
 #: the ids users build: the newest version of every task

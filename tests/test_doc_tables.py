@@ -35,8 +35,8 @@ def test_the_tables_that_restate_the_code_and_results_are_generated():
 def test_a_stale_region_is_named_and_rewritten(tmp_path):
     doc = tmp_path / "x.md"
     body = doc_tables.official_ids()
-    doc.write_text(f"Tasks:\n  <!-- generated: official_ids (seat-env docs) -->\n  stale text\n"
-                   f"  <!-- end generated -->\nafter\n", encoding="utf-8")
+    doc.write_text("Tasks:\n  <!-- generated: official_ids (seat-env docs) -->\n  stale text\n"
+                   "  <!-- end generated -->\nafter\n", encoding="utf-8")
     assert doc_tables.stale_regions(doc) == ["official_ids"]
     fresh = doc_tables.render(doc.read_text(encoding="utf-8"))
     assert fresh == f"Tasks:\n  <!-- generated: official_ids (seat-env docs) -->\n  {body}\n  <!-- end generated -->\nafter\n"

@@ -16,7 +16,8 @@ from seat_env.metrics import mean_ci95
 from train import compare as cmp
 from train.protocol import task_id
 from train.cli import main, parse_set
-from train.evaluate import below_rounding, evaluate, format_half_width, resolve_policy, to_jsonable
+from train.evaluate import evaluate, resolve_policy, to_jsonable
+from train.formatting import below_rounding, format_half_width
 
 REQUIRED = ("tracking_rms", "tracking_max", "peak_force", "chattering_energy", "awk_rms", "vdv", "max_stroke",
             "compute_mean_us", "compute_max_us")

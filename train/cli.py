@@ -62,7 +62,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from seat_env.metrics import METRIC_UNITS
 
     from .compare import HEADLINE_METRICS
-    from .evaluate import evaluate, format_half_width, format_value, summarize
+    from .evaluate import evaluate, summarize
+    from .formatting import format_half_width, format_value
 
     env_kwargs = parse_set(args.set)
     env_id = parse_env_id(args.env)[0]

@@ -35,7 +35,8 @@ import seat_env
 from seat_env.envs import parse_env_id
 from seat_env.metrics import METRIC_UNITS, binned_transmissibility
 
-from .evaluate import _tqdm, below_rounding, evaluate, format_half_width, format_value, summarize, to_jsonable
+from .evaluate import _tqdm, evaluate, summarize, to_jsonable
+from .formatting import below_rounding, format_half_width, format_value
 from .protocol import task_id
 
 __all__ = ["TASKS", "MASSES", "EVAL_SEED_BASE", "EVAL_SEEDS", "HEADLINE_METRICS", "REFERENCE",

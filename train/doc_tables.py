@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import re
 import sys
 from pathlib import Path
@@ -127,6 +126,7 @@ def observations(task: str) -> str:
 def shipped_agents() -> str:
     """One row per shipped agent, from its sidecar: the run it is, and the seeds it was picked from."""
     from . import agents
+    from .formatting import format_value
 
     out = ["| name | task | method (sweep) | chosen seed | validation scores of the seeds | its test score | "
            "test IQM of the seeds [95 % CI] |", "| --- | --- | --- | --- | --- | --- | --- |"]
@@ -139,15 +139,11 @@ def shipped_agents() -> str:
         iqm = sel["test_score_across_seeds"]["IQM"]
         out.append(f"| `{name}` | `{meta['env_id']}` | `{sweep['algorithm']}` (`{sweep['dir']}`) | {sel['chosen_seed']} "
                    f"| {val} (seeds {per[0]['seed']}–{per[-1]['seed']}) | {sel['test_score_of_chosen']:.3f} "
-                   f"| {_num(iqm[0])} [{_num(iqm[1])}, {_num(iqm[2])}] |")
+                   f"| {format_value(iqm[0])} [{format_value(iqm[1])}, {format_value(iqm[2])}] |")
     return "\n".join(out)
 
 
 # --------------------------------------------------------------------------- shipped results
-def _num(v: float | None, digits: int = 3) -> str:
-    return "—" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
-
-
 def _report_section(folder: str, heading: str) -> list[str]:
     """The lines of one section of a shipped report (``DIR/report/report.md``, itself tested to be
     what its results file gives), without its heading and blank edges."""

@@ -48,7 +48,7 @@ from . import agents
 from .loading import SB3Policy, load_sb3
 
 __all__ = ["evaluate", "resolve_policy", "SB3Policy", "load_sb3", "to_jsonable", "TRACE_KEYS", "policy_label",
-           "read_jsonl", "summarize", "episode_key", "format_value", "format_half_width", "below_rounding"]
+           "read_jsonl", "summarize", "episode_key"]
 
 #: Per-step signals kept for env 0 when ``record_trace=True`` (SI units, from the step info).
 TRACE_KEYS = ("t", "x_h", "x_hd", "tracking_error", "actuator_force", "seat_accel", "floor_accel", "x_s",
@@ -379,25 +379,3 @@ def summarize(records: Iterable[Mapping[str, Any]], keys: Iterable[str]) -> dict
             res[k] = (m, h, int(vals.size))
     return res
 
-
-def format_value(v: float | None, digits: int = 3) -> str:
-    """``v`` at ``digits`` significant digits; ``—`` for a missing or non-finite value."""
-    return "—" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
-
-
-def below_rounding(mean: float, half: float, digits: int = 3) -> bool:
-    """Whether a CI half width is smaller than half the last digit ``mean`` prints with at
-    ``digits`` significant digits: the episodes agree to the digits shown, and what is left of
-    the interval is floating-point noise (a deterministic task's 10 episodes give 1e-19)."""
-    if not (math.isfinite(mean) and math.isfinite(half)):
-        return False
-    if mean == 0.0:
-        return half == 0.0
-    last_digit = 10.0 ** (math.floor(math.log10(abs(float(f"{mean:.{digits}g}")))) - digits + 1)
-    return half < 0.5 * last_digit
-
-
-def format_half_width(mean: float, half: float, digits: int = 3) -> str:
-    """A CI half width as printed beside ``mean``: ``0`` where :func:`below_rounding`, ``—``
-    where undefined (n = 1), else ``half`` at ``digits`` significant digits."""
-    return "0" if below_rounding(mean, half, digits) else format_value(half, digits)

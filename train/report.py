@@ -25,6 +25,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from . import protocol
+from .formatting import format_value
 from .sweep import algorithm_label, load_sweep, plan_trials, read_results
 
 __all__ = ["algorithm_label", "score_table", "better_on_all", "not_yet_run", "seed_table", "build_report", "main"]
@@ -80,7 +81,7 @@ def seed_table(tasks: Sequence[str], table: Mapping[str, Mapping[str, Sequence[M
             return "—"
         if rec["failed"]:
             return "0 (fail)"
-        return f"**{_fmt(rec['score'])}**" if better_on_all(rec) else _fmt(rec["score"])
+        return f"**{format_value(rec['score'])}**" if better_on_all(rec) else format_value(rec["score"])
 
     rows = ["| algorithm | task | " + " | ".join(f"seed {s}" for s in seeds) + " |",
             "| --- | --- | " + " | ".join("---" for _ in seeds) + " |"]
@@ -92,15 +93,11 @@ def seed_table(tasks: Sequence[str], table: Mapping[str, Mapping[str, Sequence[M
     return rows
 
 
-def _fmt(v: float, digits: int = 3) -> str:
-    return "—" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
-
-
 def _mean_wall_time(recs: Sequence[Mapping[str, Any]]) -> str:
     """The mean ``wall_time_s`` of the trials whose time is complete (not a resumed trial whose
     earlier training time is unknown, ``wall_time_complete`` False); ``—`` if none is."""
     walls = [float(r["wall_time_s"]) for r in recs if r.get("wall_time_complete", True)]
-    return _fmt(float(np.mean(walls)) if walls else None)
+    return format_value(float(np.mean(walls)) if walls else None)
 
 
 #: The versions a report lists, as results record them (``versions`` of each line).
@@ -130,7 +127,7 @@ def provenance(results: Sequence[Mapping[str, Any]]) -> str:
 
 def _ci(t: Sequence[float]) -> str:
     p, lo, hi = t
-    return f"{_fmt(p)} [{_fmt(lo)}, {_fmt(hi)}]"
+    return f"{format_value(p)} [{format_value(lo)}, {format_value(hi)}]"
 
 
 def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots: bool = True) -> dict[str, Any]:
@@ -187,7 +184,7 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
             for k in protocol.SCORE_METRICS:
                 v = np.array([r["ratios"].get(k) or math.inf for r in recs], dtype=float)
                 ratios.append(float(np.exp(np.mean(np.log(v)))) if np.all(np.isfinite(v)) and np.all(v > 0) else math.inf)
-            rows.append((est[0], f"| {a} | {len(recs)} | {_ci(est)} | " + " | ".join(_fmt(x) for x in ratios)
+            rows.append((est[0], f"| {a} | {len(recs)} | {_ci(est)} | " + " | ".join(format_value(x) for x in ratios)
                          + f" | {sum(better_on_all(r) for r in recs)} of {len(recs)}"
                          + f" | {sum(bool(r['failed']) for r in recs)} | {_mean_wall_time(recs)} |"))
         lines += [row for _, row in sorted(rows, key=lambda x: -x[0])]
