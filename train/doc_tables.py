@@ -60,8 +60,12 @@ def _field_meanings(cls: type) -> dict[str, str]:
             name, found[m[1]] = m[1], m[2]
         elif name and line.startswith("        "):
             found[name] += " " + line.strip()
-    return {k: re.sub(r":\w+:`~?([^`]+)`", r"`\1`", v).replace("``", "`").replace("|", "\\|")
-            for k, v in found.items()}
+    return {k: _cell_text(re.sub(r":\w+:`~?([^`]+)`", r"`\1`", v).replace("``", "`")) for k, v in found.items()}
+
+
+def _cell_text(text: str) -> str:
+    """``text`` as a Markdown table cell (its pipes escaped)."""
+    return text.replace("|", "\\|")
 
 
 def _show(value) -> str:
@@ -119,6 +123,27 @@ def observations(task: str) -> str:
     out = [f"Measured: rows 0–{measured - 1}; `observation_mode=\"full_state\"` adds {extra}.", "",
            "| index | name | unit | scale | description |", "|---|---|---|---|---|"]
     out += [f"| {r['index']} | `{r['name']}` | {r['unit']} | {r['scale']:g} | {r['description']} |" for r in rows]
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------- model parameters
+def parameters() -> str:
+    """Every model parameter with its value, unit and provenance (``seat_env.params.parameter_table``)."""
+    from seat_env.params import parameter_table
+
+    out = ["| group | field | value | unit | source |", "|---|---|---|---|---|"]
+    out += [f"| {r['group']} | `{r['name']}` | {r['value']:g} | {r['unit']} | {_cell_text(r['source'])} |"
+            for r in parameter_table()]
+    return "\n".join(out)
+
+
+def randomization() -> str:
+    """The per-episode randomisation box (``seat_env.params.RANDOMIZATION``)."""
+    from seat_env.params import RANDOMIZATION
+
+    kinds = {"abs": "absolute", "rel": "factor on nominal"}
+    out = ["| randomised | kind | low | high |", "|---|---|---|---|"]
+    out += [f"| `{group}.{name}` | {kinds[kind]} | {lo:g} | {hi:g} |" for (group, name), (kind, lo, hi) in RANDOMIZATION.items()]
     return "\n".join(out)
 
 
@@ -296,6 +321,8 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "official_ids": official_ids,
     "task_options": task_options,
     "observations": observations,
+    "parameters": parameters,
+    "randomization": randomization,
     "shipped_agents": shipped_agents,
     "results_aggregate": results_aggregate,
     "results_summary": results_summary,
