@@ -164,6 +164,9 @@ OWN_PARSER = {"sweep": (_cmd_sweep, "run a benchmark sweep on Ray Tune (docs/pro
 
 
 def _parser() -> argparse.ArgumentParser:
+    from seat_env.benchmark import SEED_RANGES
+
+    quick_seed = SEED_RANGES["quick"].start
     ap = argparse.ArgumentParser(prog="seat-env", description="seat_env benchmark: evaluate and compare seat "
                                  "controllers (see docs/evaluation.md)")
     sub = ap.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
@@ -174,8 +177,8 @@ def _parser() -> argparse.ArgumentParser:
                     help="baseline name, sb3:PATH, learned:NAME or a path to an SB3 .zip (loaded without "
                          "unpickling; see --trust-pickle)")
     ev.add_argument("--episodes", type=int, default=10)
-    ev.add_argument("--seed", type=int, default=10_000, help="seed of episode 0 (episode i: seed + i); "
-                    "evaluation seeds are >= 10000")
+    ev.add_argument("--seed", type=int, default=quick_seed, help="seed of episode 0 (episode i: seed + i); "
+                    f"evaluation seeds are >= {quick_seed} (seat_env.benchmark.SEED_RANGES)")
     ev.add_argument("--out", default=None, metavar="FILE.jsonl",
                     help="one JSON line per episode; an existing file is resumed (its episodes are not rerun)")
     ev.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

@@ -32,6 +32,8 @@ import numpy as np
 
 import baselines
 import seat_env
+from seat_env import benchmark
+from seat_env.envs import config as _config
 from seat_env.envs import parse_env_id
 from seat_env.metrics import METRIC_UNITS, binned_transmissibility
 
@@ -43,20 +45,15 @@ __all__ = ["TASKS", "MASSES", "EVAL_SEED_BASE", "EVAL_SEEDS", "HEADLINE_METRICS"
            "TASK_DESCRIPTIONS", "learned_agents", "default_policies", "plan_runs", "run_compare", "summarize_records",
            "markdown_tables", "rows_to_csv", "transmissibility", "make_plots"]
 
-TASKS = ("PaperSeat", "TruckSeat", "TruckSeatRandom", "TruckSeatRoad", "TruckSeatBump")
-TASK_DESCRIPTIONS = {
-    "PaperSeat": "seat-only model (chapter sec. 4.3), ideal force actuator, prescribed floor sweep, track 0.05 sin(pi t)",
-    "TruckSeat": "5-DOF truck + servo-hydraulic seat actuator, road-frequency sweep 0.1-10 Hz, track 0.05 sin(pi t)",
-    "TruckSeatRandom": "TruckSeat with per-episode domain randomisation, sensor noise and a 1-step action delay",
-    "TruckSeatRoad": "truck on an ISO 8608 class-C road at 20 m/s, isolation (reference 0)",
-    "TruckSeatBump": "truck over a 5 cm bump (left track) at 10 m/s, isolation (reference 0), 5 s",
-}
-#: Seat (driver-plus-seat) masses of the sweep, kg: the chapter's m_hmin, simulated, m_hmax.
-MASSES = (50.0, 70.0, 100.0)
-#: Evaluation seeds: episode i of every run uses ``10_000 + i``. Training uses seeds < 10 000.
-EVAL_SEED_BASE = 10_000
+TASKS = tuple(benchmark.OFFICIAL_TASKS)
+TASK_DESCRIPTIONS = _config.TASK_DESCRIPTIONS
+#: Seat (driver-plus-seat) masses of the suite, kg (``seat_env.benchmark.QUICK_SEAT_MASSES``).
+MASSES = benchmark.QUICK_SEAT_MASSES
+#: Evaluation seeds: episode i of every run uses ``10_000 + i``, the benchmark's quick seed range
+#: (training and its checkpoint selection use seeds below it, the protocol's splits above).
+EVAL_SEED_BASE = benchmark.SEED_RANGES["quick"].start
 EVAL_SEEDS = tuple(EVAL_SEED_BASE + i for i in range(1000))
-REFERENCE = "smc_qft"
+REFERENCE = benchmark.REFERENCE
 HEADLINE_METRICS = ("tracking_rms", "tracking_max", "peak_force", "chattering_energy", "awk_rms", "vdv",
                     "max_stroke", "compute_mean_us")
 #: Defaults of the quick and the full suite.

@@ -36,10 +36,9 @@ def _rel(path: Path) -> str:
 # --------------------------------------------------------------------------- the tasks and their ids
 def task_ids() -> str:
     """Every task: its official id (the protocol's), every registered id, what it is."""
+    from seat_env.benchmark import OFFICIAL_TASKS
     from seat_env.envs import REGISTERED_IDS
-
-    from .compare import TASK_DESCRIPTIONS
-    from .protocol import OFFICIAL_TASKS
+    from seat_env.envs.config import TASK_DESCRIPTIONS
 
     rows = ["| task | official id | registered ids | what it is |", "| --- | --- | --- | --- |"]
     for task, official in OFFICIAL_TASKS.items():
@@ -89,7 +88,7 @@ def task_options() -> str:
 
     from seat_env.envs import SensorNoise, TaskConfig, make_config
 
-    from .protocol import OFFICIAL_TASKS
+    from seat_env.benchmark import OFFICIAL_TASKS
 
     configs = {t: make_config(t, version=int(i.rsplit("-v", 1)[1])) for t, i in OFFICIAL_TASKS.items()}
     meanings = _field_meanings(TaskConfig)
@@ -108,7 +107,7 @@ def task_options() -> str:
 
 def official_ids() -> str:
     """The official ids as one line of text."""
-    from .protocol import OFFICIAL_TASKS
+    from seat_env.benchmark import OFFICIAL_TASKS
 
     return ", ".join(f"`{i}`" for i in OFFICIAL_TASKS.values())
 
@@ -189,7 +188,7 @@ def _report(folder: str) -> tuple[dict[str, dict[str, list[str]]], dict[str, dic
     """A shipped report as ``(aggregate, per_task)``: ``aggregate[algo]`` the cells of its aggregate
     row (runs, IQM, mean, median, P(improvement)); ``per_task[task][algo]`` the cells of its task
     row by the report's own column names."""
-    from .protocol import OFFICIAL_TASKS
+    from seat_env.benchmark import OFFICIAL_TASKS
 
     path = f"docs/results/{folder}"
     aggregate = {r[0]: r[1:] for r in _table_rows(_report_section(path, "Aggregate over tasks and seeds"))}
@@ -225,7 +224,7 @@ def _cell(row: Mapping[str, str] | None, better_key: str) -> str:
 def per_task(*specs: str) -> str:
     """Per task, the score IQM [95 % CI] of each ``FOLDER:ALGO`` over its seeds, how many of the seeds
     beat the reference on all four target metrics, and failed runs; then the aggregate row."""
-    from .protocol import OFFICIAL_TASKS, REFERENCE
+    from seat_env.benchmark import OFFICIAL_TASKS, REFERENCE
 
     cols = _columns(specs)
     reports = {f: _report(f) for f in {f for f, _, _ in cols}}
@@ -244,7 +243,7 @@ def per_task(*specs: str) -> str:
 def task_ratios(spec: str) -> str:
     """Per task, one ``FOLDER:ALGO``'s score IQM and its per-metric ratios to the reference (geometric
     mean over the seeds; > 1 is better than the reference)."""
-    from .protocol import OFFICIAL_TASKS, REFERENCE, SCORE_METRICS
+    from seat_env.benchmark import OFFICIAL_TASKS, REFERENCE, SCORE_METRICS
 
     (folder, algo, _), = _columns([spec])
     _, tasks = _report(folder)
@@ -261,7 +260,7 @@ def task_ratios(spec: str) -> str:
 
 def aggregate(*specs: str) -> str:
     """The aggregate rows of some ``FOLDER:ALGO`` (IQM, mean, median, P(improvement) over tasks and seeds)."""
-    from .protocol import REFERENCE
+    from seat_env.benchmark import REFERENCE
 
     cols = _columns(specs)
     out = [f"| method | runs | IQM | mean | median | P(improvement over {REFERENCE}) |",

@@ -1,28 +1,15 @@
-"""The benchmark protocol: official tasks, budgets, seeds, episode counts, the score and its statistics.
-
-Everything ``docs/protocol.md`` states is a constant or a function here, so the sweep
-(:mod:`train.sweep`), the report (:mod:`train.report`) and the reward-alignment check use one
-definition.
+"""The benchmark protocol's runs and statistics: evaluating a policy on a task's cells, the score's
+aggregates over tasks and seeds, and the reward-alignment check.
 
 >>> from train.protocol import evaluate_task, task_score
 >>> ref = evaluate_task("TruckSeat", "smc_qft", split="test")          # doctest: +SKIP
 >>> task_score(evaluate_task("TruckSeat", "smc", split="test"), ref)   # doctest: +SKIP
 {'score': 0.41, 'ratios': {...}, 'failed': False, ...}
 
-**Score of a policy on a task** (reference :data:`REFERENCE` = ``smc_qft``). For every
-evaluation cell ``c`` (a seat mass; ``TruckSeatRandom`` has one cell, its masses are drawn) and
-every target metric ``k`` of :data:`SCORE_METRICS` (all "lower is better"), the ratio
-``r_ck = mean_ref_ck / mean_pol_ck`` of the episode means. The score is the geometric mean
-
-    S = exp( mean_{c,k} clip(ln r_ck, -ln DEGRADATION_FLOOR, +ln IMPROVEMENT_CAP) ),
-
-so ``smc_qft`` scores exactly 1 and a policy ``x`` times better on every metric scores ``x``
-(up to the cap). The cap keeps a policy from buying back a wrecked metric with another pushed
-to zero (the passive seat has zero force and zero chattering); the floor keeps ``S > 0``.
-A policy with an episode that ends early *fails* (``S = 0``), whatever its metrics: on the truck
-tasks an end-stop contact (``|stroke| > stroke_limit``) ends the episode, on every task a
-non-physical state does. (PaperSeat's ideal force actuator has no stroke limit, sec. 4.3.) Beside the score the per-metric ratios ``R_k = exp(mean_c ln r_ck)`` (unclipped) are
-reported.
+The protocol's declarations (official tasks, cells, the seed table, budgets, the reference
+and the score) live in :mod:`seat_env.benchmark`, importable with the envs alone, and are
+re-exported here; this module adds what needs the training side: the evaluation runs, the
+statistics and the reward-alignment check.
 
 **Aggregates** over tasks and training runs follow rliable (Agarwal et al., "Deep RL at the
 Edge of the Statistical Precipice", NeurIPS 2021): the interquartile mean (IQM) and the mean of
@@ -40,6 +27,11 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from seat_env.benchmark import (BUDGETS, DEGRADATION_FLOOR, EPISODES, IMPROVEMENT_CAP, OFFICIAL_TASKS,  # noqa: F401 (re-exported)
+                                PROTOCOL_VERSION, REFERENCE, SCORE_METRICS, SEAT_MASSES, SEED_BASE, SEED_RANGES,
+                                SPLIT_SEAT_MASSES, SPLITS, TASK_IDS, TRAINING_SEEDS, VALIDATION_SEAT_MASSES, cell_means,
+                                cells, seeds, task_id, task_name, task_score)
+
 __all__ = ["OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE_METRICS", "IMPROVEMENT_CAP", "DEGRADATION_FLOOR",
            "SEAT_MASSES", "VALIDATION_SEAT_MASSES", "SPLIT_SEAT_MASSES", "EPISODES", "SPLITS", "SEED_BASE",
            "TRAINING_SEEDS", "BUDGETS", "N_BOOTSTRAP",
@@ -47,43 +39,6 @@ __all__ = ["OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE_METRICS", "IMPROVEM
            "probability_of_improvement", "performance_profile", "spearman", "ALIGNMENT_POLICIES",
            "reward_alignment", "main"]
 
-#: The official tasks and the version of each that the protocol scores (``docs/protocol.md``): the
-#: version whose return orders the reference policies most like the score.
-OFFICIAL_TASKS: dict[str, str] = {
-    "PaperSeat": "SeatEnv/PaperSeat-v1",
-    "TruckSeat": "SeatEnv/TruckSeat-v1",
-    "TruckSeatRandom": "SeatEnv/TruckSeatRandom-v1",
-    "TruckSeatRoad": "SeatEnv/TruckSeatRoad-v0",
-    "TruckSeatBump": "SeatEnv/TruckSeatBump-v1",
-}
-TASK_IDS = tuple(OFFICIAL_TASKS.values())
-REFERENCE = "smc_qft"
-#: Target metrics of the score (docs/metrics.md); lower is better for each.
-SCORE_METRICS = ("tracking_rms", "chattering_energy", "peak_force", "awk_rms")
-#: Largest credit one metric of one cell can give (ratio to the reference).
-IMPROVEMENT_CAP = 2.0
-#: Smallest ratio one metric of one cell can give (keeps the score finite and > 0).
-DEGRADATION_FLOOR = 100.0
-#: Seat (driver-plus-seat) masses of the test cells, kg: the chapter's m_hmin, simulated mass and m_hmax.
-SEAT_MASSES = (50.0, 70.0, 100.0)
-#: Seat masses of the validation cells, kg: inside the same design interval [m_hmin, m_hmax] and
-#: none of the test masses, so a choice made on validation is made on other episodes even where
-#: an episode does not depend on its seed (PaperSeat, TruckSeat, TruckSeatBump).
-VALIDATION_SEAT_MASSES = (55.0, 75.0, 95.0)
-#: Seat masses of each split's cells.
-SPLIT_SEAT_MASSES: dict[str, tuple[float, ...]] = {"validation": VALIDATION_SEAT_MASSES, "test": SEAT_MASSES}
-#: Episodes per cell: 1 on the deterministic tasks; on the randomised ones the number that puts the
-#: 95 % CI of each target metric of smc_qft within +-5 % of its mean (measured, docs/protocol.md).
-EPISODES: dict[str, int] = {"PaperSeat": 1, "TruckSeat": 1, "TruckSeatBump": 1, "TruckSeatRoad": 16,
-                            "TruckSeatRandom": 160}
-#: Held-out evaluation splits: episode ``j`` of a cell uses seed ``SEED_BASE[split] + j``. Disjoint from
-#: training (< 5000), training-time evaluation ([5000, 10000)) and ``seat-env evaluate/compare`` (10000+).
-SEED_BASE: dict[str, int] = {"validation": 100_000, "test": 200_000}
-SPLITS = tuple(SEED_BASE)
-#: Training seeds of every (algorithm, task) (``train.training.train(seed=...)``).
-TRAINING_SEEDS = (0, 1, 2, 3, 4)
-#: Training budgets in agent decisions (SB3 ``num_timesteps``), by tier.
-BUDGETS: dict[str, int] = {"smoke": 2_000, "short": 50_000, "standard": 300_000}
 #: Bootstrap resamples of the interval estimates.
 N_BOOTSTRAP = 2000
 #: Policies of the reward-alignment check: the reference policies and perturbed versions of them
@@ -100,47 +55,6 @@ ALIGNMENT_POLICIES: tuple[tuple[str, str, dict], ...] = (
 )
 
 
-def task_id(task: str) -> str:
-    """The official id of a task given by name (``TruckSeat``) or id; ``ValueError`` naming it otherwise."""
-    if task in OFFICIAL_TASKS:
-        return OFFICIAL_TASKS[task]
-    if task in TASK_IDS:
-        return task
-    raise ValueError(f"unknown task {task!r}; official tasks: {list(OFFICIAL_TASKS)}")
-
-
-def _task_name(task: str) -> str:
-    """The task name of an official task given by name or by any registered version's id
-    (``SeatEnv/PaperSeat-v0``, ``seat_env:`` ids too: :func:`seat_env.envs.parse_env_id`)."""
-    from seat_env.envs import parse_env_id
-
-    try:
-        name = parse_env_id(task)[1]
-    except ValueError:
-        name = None
-    if name not in OFFICIAL_TASKS:
-        raise ValueError(f"unknown task {task!r}; official tasks: {list(OFFICIAL_TASKS)}")
-    return name
-
-
-def cells(task: str, split: str = "test") -> list[dict[str, Any]]:
-    """The evaluation cells of a task on a split: ``[{"env_kwargs": {...}, "episodes": n}, ...]``
-    (one per seat mass of :data:`SPLIT_SEAT_MASSES`, or one drawn-mass cell on TruckSeatRandom)."""
-    name = _task_name(task)
-    seeds(split)  # names an unknown split
-    n = EPISODES[name]
-    if name == "TruckSeatRandom":  # the mass is drawn per episode from the randomisation box
-        return [{"env_kwargs": {}, "episodes": n}]
-    return [{"env_kwargs": {"seat_mass": m}, "episodes": n} for m in SPLIT_SEAT_MASSES[split]]
-
-
-def seeds(split: str) -> int:
-    """Seed of episode 0 of every cell of ``split`` (``"validation"`` or ``"test"``)."""
-    if split not in SEED_BASE:
-        raise ValueError(f"unknown split {split!r}; splits: {list(SPLITS)}")
-    return SEED_BASE[split]
-
-
 def evaluate_task(task: str, policy: Any, split: str = "test", *, policy_kwargs: Mapping[str, Any] | None = None,
                   policy_name: str | None = None, progress: bool = False, algo: str | None = None,
                   env_id: str | None = None, env_kwargs: Mapping[str, Any] | None = None) -> list[dict]:
@@ -152,78 +66,13 @@ def evaluate_task(task: str, policy: Any, split: str = "test", *, policy_kwargs:
     from .evaluate import evaluate
 
     tid = env_id or task_id(task)
-    name = _task_name(task)
+    name = task_name(task)
     recs: list[dict] = []
     for cell in cells(name, split):
         recs += evaluate(tid, policy, cell["episodes"], seeds(split), env_kwargs={**cell["env_kwargs"],
                          **dict(env_kwargs or {})}, progress=progress, algo=algo, policy_kwargs=policy_kwargs,
                          policy_name=policy_name, extra={"task": name, "split": split})
     return recs
-
-
-def _cell_key(rec: Mapping[str, Any]) -> Any:
-    return (rec.get("env_kwargs") or {}).get("seat_mass")
-
-
-def cell_means(records: Sequence[Mapping[str, Any]]) -> dict[Any, dict[str, Any]]:
-    """Per cell (seat mass, ``None`` when drawn): episode means of the score metrics and the return,
-    the episode count and whether any episode failed (ended early: an end-stop contact on the truck
-    tasks, a non-physical state on any task)."""
-    groups: dict[Any, list[Mapping[str, Any]]] = {}
-    for r in records:
-        groups.setdefault(_cell_key(r), []).append(r)
-    out = {}
-    for key, recs in groups.items():
-        means = {}
-        for k in SCORE_METRICS:
-            v = np.array([np.nan if r["metrics"].get(k) is None else r["metrics"][k] for r in recs], dtype=float)
-            means[k] = float(v.mean())
-        # truck tasks terminate on an end-stop contact; every task on a non-physical state
-        failed = any(bool(r.get("terminated")) for r in recs)
-        ret = [r.get("return") for r in recs]
-        out[key] = {"metrics": means, "n": len(recs), "failed": failed,
-                    "return": float(np.mean(ret)) if all(x is not None for x in ret) else math.nan}
-    return out
-
-
-def task_score(records: Sequence[Mapping[str, Any]], reference: Sequence[Mapping[str, Any]]
-               | Mapping[Any, Mapping[str, Any]]) -> dict[str, Any]:
-    """The score of a policy's protocol episodes on one task against the reference's (module docstring).
-
-    ``reference``: the reference policy's records on the same task and split, or their
-    :func:`cell_means`. Returns ``{"score", "log_score", "ratios": {metric: R_k}, "failed",
-    "return"}``; ``score`` is 0 and ``log_score`` ``-inf`` for a failed policy.
-    """
-    pol = cell_means(records)
-    ref = reference if isinstance(reference, Mapping) else cell_means(reference)
-    missing = sorted(set(pol) ^ set(ref), key=str)
-    if missing:
-        raise ValueError(f"policy and reference cover different cells (seat masses {missing})")
-    lo, hi = -math.log(DEGRADATION_FLOOR), math.log(IMPROVEMENT_CAP)
-    failed = any(c["failed"] for c in pol.values())
-    clipped, logs = [], {k: [] for k in SCORE_METRICS}
-    for key in pol:
-        for k in SCORE_METRICS:
-            p, q = pol[key]["metrics"][k], ref[key]["metrics"][k]
-            if not math.isfinite(q) or q <= 0:
-                raise ValueError(f"metric {k!r} of cell {key!r}: the reference needs a finite positive value, got {q!r}")
-            if not math.isfinite(p):
-                if failed:  # an episode that ended before the metric's window has none; the score is 0 anyway
-                    logs[k].append(math.nan)
-                    continue
-                raise ValueError(f"metric {k!r} of cell {key!r}: the policy's value is {p!r} in episodes that ran "
-                                 f"to the end")
-            lr = math.inf if p <= 0 else math.log(q / p)
-            logs[k].append(lr)
-            clipped.append(min(max(lr, lo), hi))
-    log_score = -math.inf if failed else float(np.mean(clipped))
-    # R_k: inf where the policy's metric is 0 in some cell, None where a failed episode left it undefined
-    ratios = {k: None if any(math.isnan(x) for x in v) else
-              (float(math.exp(np.mean(v))) if all(math.isfinite(x) for x in v) else math.inf)
-              for k, v in logs.items()}
-    rets = [c["return"] for c in pol.values()]
-    return {"score": math.exp(log_score), "log_score": log_score, "ratios": ratios, "failed": failed,
-            "return": float(np.mean(rets))}
 
 
 # --------------------------------------------------------------------------- rliable estimators
@@ -372,7 +221,7 @@ def reward_alignment(task: str, split: str = "validation", policies: Sequence[tu
     "ratios", "failed"}]}``.
     """
     tid = env_id or task_id(task)
-    name = _task_name(task)
+    name = task_name(task)
     have: dict[str, list] = {}
     for r in records or ():
         if r.get("env_id") == tid:
@@ -424,7 +273,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             ap.error(f"--reward-weights: must be a JSON object of RewardWeights fields, got {args.reward_weights!r}")
     results = []
     for task in args.tasks:
-        tid = None if args.version is None else f"SeatEnv/{_task_name(task)}-v{args.version}"
+        tid = None if args.version is None else f"SeatEnv/{task_name(task)}-v{args.version}"
         res = reward_alignment(task, split=args.split, env_id=tid, reward_weights=weights)
         results.append(res)
         extra = "" if weights is None else f" with reward_weights {weights}"

@@ -19,10 +19,13 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections import Counter
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+
+from seat_env.benchmark import protocol_version_of
 
 from . import protocol
 from .formatting import format_value
@@ -136,6 +139,11 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
     results = read_results(out)
     if not results:
         raise ValueError(f"{out}: no results.jsonl with trial lines (run seat-env sweep first)")
+    versions = Counter(protocol_version_of(r) for r in results)
+    if len(versions) > 1:
+        raise ValueError(f"{out}/results.jsonl: lines of protocol versions "
+                         f"{', '.join(f'{v} ({n} lines)' for v, n in sorted(versions.items()))}; a report pools one "
+                         f"protocol version (seat_env.benchmark.PROTOCOL_VERSION; lines without the field are 1)")
     tasks, table = score_table(results)
     errors = [r for r in results if r.get("status") != "ok"]
     complete = {a: per for a, per in table.items() if all(t in per for t in tasks)}

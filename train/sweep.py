@@ -25,7 +25,7 @@ reuses a trial's worker for the next trial (torch, SB3 and the compiled kernels 
 Results go to
 ``DIR/results.jsonl``, one line per trial, written on the driver as trials end: ``trial``,
 ``status`` (``ok`` / ``error``), ``algorithm``, ``variant``, ``task``, ``env_id``, ``seed``, ``budget``,
-``split``, ``config`` (overrides), ``versions``, ``wall_time_s`` (training over all the trial's
+``split``, ``protocol_version`` (:data:`seat_env.benchmark.PROTOCOL_VERSION`), ``config`` (overrides), ``versions``, ``wall_time_s`` (training over all the trial's
 attempts, up to the checkpoint each resumed from, plus the last attempt's evaluation),
 ``wall_time_complete`` (False where a resumed trial's earlier training time is unknown: a
 checkpoint from before the ledger ``train.training.WALL_TIME_LEDGER``), ``score``, ``log_score``, ``ratios``,
@@ -50,6 +50,8 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import yaml
+
+from seat_env.benchmark import protocol_version_of
 
 from . import protocol
 
@@ -295,6 +297,7 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
     sc = protocol.task_score(records, cell_means_of(reference))
     return {"trial": trial["trial"], "algorithm": trial["algorithm"], "variant": trial["variant"], "task": task,
             "env_id": env_id, "seed": trial["seed"], "budget": trial["budget"], "split": split,
+            "protocol_version": protocol.PROTOCOL_VERSION,
             "config": trial.get("overrides") or {}, "eval_env_kwargs": dict(eval_env_kwargs),
             "versions": _versions(), "wall_time_s": (earlier or 0.0) + time.perf_counter() - t0,
             "wall_time_complete": earlier is not None, **sc,
@@ -373,6 +376,11 @@ def _check_out(spec_path: Path, out: Path, overwrite: bool) -> bool:
     if not same and not overwrite:
         raise SweepError(f"--out {str(out)!r} is not empty and holds another sweep (or none); "
                          f"use --overwrite to replace it or another --out")
+    other = sorted({protocol_version_of(r) for r in read_results(out)} - {protocol.PROTOCOL_VERSION})
+    if other and not overwrite:
+        raise SweepError(f"--out {str(out)!r} holds results of protocol version {other}, not this protocol's "
+                         f"{protocol.PROTOCOL_VERSION} (seat_env.benchmark); resuming would mix them: use another "
+                         f"--out (or --overwrite)")
     return overwrite
 
 
@@ -539,6 +547,7 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
 
                 rec = {"status": "error", "trial": t["trial"], "algorithm": t["algorithm"], "variant": t["variant"],
                        "task": t["task"], "seed": t["seed"], "budget": t["budget"],
+                       "protocol_version": protocol.PROTOCOL_VERSION,
                        "error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=8)}
             tune.report({"line": json.dumps(rec, default=str)})
 

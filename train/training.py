@@ -55,6 +55,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import yaml
 
+from seat_env import benchmark
 from seat_env.envs import parse_env_id
 
 from .atomic import atomic_save, atomic_write_text
@@ -69,10 +70,10 @@ __all__ = ["train", "main", "DEFAULTS", "load_config", "merge_config", "apply_ov
 
 ALGOS = ("ppo", "sac", "td3")
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
-#: Training env ``i`` of seed ``s`` starts from ``TRAIN_SEED_STRIDE·s + i``.
-TRAIN_SEED_STRIDE = 100
-#: Held-out evaluation seeds during training: [EVAL_SEED_MIN, EVAL_SEED_MAX).
-EVAL_SEED_MIN, EVAL_SEED_MAX = 5000, 10_000
+#: Training env ``i`` of seed ``s`` starts from ``TRAIN_SEED_STRIDE·s + i`` (the benchmark's seed table).
+TRAIN_SEED_STRIDE = benchmark.TRAIN_SEED_STRIDE
+#: Held-out evaluation seeds during training: [EVAL_SEED_MIN, EVAL_SEED_MAX) (the benchmark's seed table).
+EVAL_SEED_MIN, EVAL_SEED_MAX = benchmark.SEED_RANGES["training_eval"].start, benchmark.SEED_RANGES["training_eval"].stop
 
 #: Defaults every config is merged over (documented in docs/training.md).
 DEFAULTS: dict[str, Any] = {
@@ -92,7 +93,7 @@ DEFAULTS: dict[str, Any] = {
     "algo_kwargs": {},               # keyword arguments of the SB3 algorithm
     "action_noise": None,            # SAC/TD3: {type: normal, std: 0.1}
     "torch_threads": 1,
-    "eval": {"freq": 20_000, "episodes": 4, "seed": 5000, "env_kwargs": {}, "baseline_reference": "smc_qft"},
+    "eval": {"freq": 20_000, "episodes": 4, "seed": EVAL_SEED_MIN, "env_kwargs": {}, "baseline_reference": "smc_qft"},
     "checkpoint": {"freq": 50_000, "save_replay_buffer": False},
     "log_formats": ["csv", "tensorboard", "stdout"],
 }

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..params import ModelParams
 
-__all__ = ["TaskConfig", "TASK_DEFAULTS", "TASK_VERSIONS", "RewardWeights", "SensorNoise", "make_config", "MAX_REWARD_WEIGHT",
+__all__ = ["TaskConfig", "TASK_DEFAULTS", "TASK_VERSIONS", "TASK_DESCRIPTIONS", "RewardWeights", "SensorNoise", "make_config", "MAX_REWARD_WEIGHT",
            "CHATTERING_SIGNALS", "MAX_SUBSTEPS", "MAX_CONTROL_PERIOD", "MAX_EPISODE_DURATION"]
 
 #: What the reward's chattering term may see (``RewardWeights.chattering_signal``).
@@ -403,6 +403,15 @@ _LOG_REWARD = {"form": "log", "tracking": 0.1, "comfort": 0.1, "chattering": 0.8
 _FORCE_CHATTER_REWARD = {"form": "log", "chattering_signal": "force", "tracking": 0.01, "comfort": 0.005,
                          "chattering": 1.0, "effort": 3.2, "tracking_floor": 3e-6, "chattering_floor": 0.04,
                          "effort_floor": 0.4}
+#: What each task is, in a line (the tables of the README and docs/environments.md).
+TASK_DESCRIPTIONS: dict[str, str] = {
+    "PaperSeat": "seat-only model (chapter sec. 4.3), ideal force actuator, prescribed floor sweep, track 0.05 sin(pi t)",
+    "TruckSeat": "5-DOF truck + servo-hydraulic seat actuator, road-frequency sweep 0.1-10 Hz, track 0.05 sin(pi t)",
+    "TruckSeatRandom": "TruckSeat with per-episode domain randomisation, sensor noise and a 1-step action delay",
+    "TruckSeatRoad": "truck on an ISO 8608 class-C road at 20 m/s, isolation (reference 0)",
+    "TruckSeatBump": "truck over a 5 cm bump (left track) at 10 m/s, isolation (reference 0), 5 s",
+}
+
 TASK_VERSIONS: dict[str, dict[int, dict[str, Any]]] = {
     "PaperSeat": {1: {"reward_weights": _LOG_REWARD}},
     "TruckSeat": {1: {"reward_weights": _LOG_REWARD}},

@@ -1,0 +1,263 @@
+"""The benchmark protocol, importable with the envs alone (no SB3, no torch): the official tasks,
+the evaluation cells, the one seed table, the budgets, the reference and the score.
+
+Everything ``docs/protocol.md`` declares is declared here, once; ``train.protocol`` (the
+statistics and the evaluation runs), ``seat-env compare``, ``sweep``, ``report``, training-time
+selection and the docs read it. As D4RL's ``get_normalized_score``, a user scores metrics they
+computed themselves:
+
+>>> from seat_env import benchmark
+>>> ref = benchmark.reference_metrics("TruckSeat")           # smc_qft on the test cells
+>>> benchmark.score("TruckSeat", ref)["score"]
+1.0
+>>> twice_as_good = {cell: {k: v / 2 for k, v in m.items()} for cell, m in ref.items()}
+>>> out = benchmark.score("TruckSeat", twice_as_good)
+>>> round(out["score"], 6), {k: round(r, 6) for k, r in out["ratios"].items()}["tracking_rms"]
+(2.0, 2.0)
+
+**Score of a policy on a task** (reference :data:`REFERENCE` = ``smc_qft``). For every
+evaluation cell ``c`` (a seat mass; ``TruckSeatRandom`` has one cell, its masses are drawn) and
+every target metric ``k`` of :data:`SCORE_METRICS` (all "lower is better"), the ratio
+``r_ck = mean_ref_ck / mean_pol_ck`` of the episode means. The score is the geometric mean
+
+    S = exp( mean_{c,k} clip(ln r_ck, -ln DEGRADATION_FLOOR, +ln IMPROVEMENT_CAP) ),
+
+so ``smc_qft`` scores exactly 1 and a policy ``x`` times better on every metric scores ``x``
+(up to the cap). A policy with an episode that ends early *fails* (``S = 0``), whatever its
+metrics: on the truck tasks an end-stop contact ends the episode, on every task a non-physical
+state does. Beside the score the per-metric ratios ``R_k = exp(mean_c ln r_ck)`` (unclipped) are
+reported, so no one number hides a trade.
+
+**Versions.** :data:`PROTOCOL_VERSION` names this protocol; every sweep result line records it as
+``protocol_version`` (lines written before the field are version 1), and ``seat-env report``
+refuses to pool lines of different versions.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["PROTOCOL_VERSION", "OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE_METRICS", "IMPROVEMENT_CAP",
+           "DEGRADATION_FLOOR", "SEAT_MASSES", "VALIDATION_SEAT_MASSES", "QUICK_SEAT_MASSES", "SPLIT_SEAT_MASSES",
+           "EPISODES", "SEED_RANGES", "TRAIN_SEED_STRIDE", "SPLITS", "SEED_BASE", "TRAINING_SEEDS", "BUDGETS", "task_id", "task_name",
+           "cells", "seeds", "cell_key", "cell_means", "task_score", "reference_metrics", "score",
+           "protocol_version_of"]
+
+#: The version of this protocol (its tasks, cells, seeds and score); recorded on every result line.
+PROTOCOL_VERSION = 1
+
+#: The official tasks and the version of each that the protocol scores (``docs/protocol.md``): the
+#: version whose return orders the reference policies most like the score.
+OFFICIAL_TASKS: dict[str, str] = {
+    "PaperSeat": "SeatEnv/PaperSeat-v1",
+    "TruckSeat": "SeatEnv/TruckSeat-v1",
+    "TruckSeatRandom": "SeatEnv/TruckSeatRandom-v1",
+    "TruckSeatRoad": "SeatEnv/TruckSeatRoad-v0",
+    "TruckSeatBump": "SeatEnv/TruckSeatBump-v1",
+}
+TASK_IDS = tuple(OFFICIAL_TASKS.values())
+REFERENCE = "smc_qft"
+#: Target metrics of the score (docs/metrics.md); lower is better for each.
+SCORE_METRICS = ("tracking_rms", "chattering_energy", "peak_force", "awk_rms")
+#: Largest credit one metric of one cell can give (ratio to the reference).
+IMPROVEMENT_CAP = 2.0
+#: Smallest ratio one metric of one cell can give (keeps the score finite and > 0).
+DEGRADATION_FLOOR = 100.0
+
+#: Seat (driver-plus-seat) masses of the test cells, kg: the chapter's m_hmin, simulated mass and m_hmax.
+SEAT_MASSES = (50.0, 70.0, 100.0)
+#: Seat masses of the validation cells, kg: inside the same design interval [m_hmin, m_hmax] and
+#: none of the test masses, so a choice made on validation is made on other episodes even where
+#: an episode does not depend on its seed (PaperSeat, TruckSeat, TruckSeatBump).
+VALIDATION_SEAT_MASSES = (55.0, 75.0, 95.0)
+#: Seat masses of ``seat-env compare`` (its quick look: the test masses, 70 kg alone on most tasks).
+QUICK_SEAT_MASSES = SEAT_MASSES
+#: Seat masses of each split's cells.
+SPLIT_SEAT_MASSES: dict[str, tuple[float, ...]] = {"validation": VALIDATION_SEAT_MASSES, "test": SEAT_MASSES}
+#: Episodes per cell: 1 on the deterministic tasks; on the randomised ones the number that puts the
+#: 95 % CI of each target metric of smc_qft within +-5 % of its mean (measured, docs/protocol.md).
+EPISODES: dict[str, int] = {"PaperSeat": 1, "TruckSeat": 1, "TruckSeatBump": 1, "TruckSeatRoad": 16,
+                            "TruckSeatRandom": 160}
+
+#: The one seed table: which seeds each use may draw episodes from (disjoint ranges). Training env
+#: ``i`` of training seed ``s`` starts from ``TRAIN_SEED_STRIDE·s + i``; training-time evaluation
+#: (checkpoint selection) uses its own range; ``seat-env evaluate`` / ``compare`` start at the quick range; the
+#: protocol's held-out splits, episode ``j`` of a cell at ``SEED_RANGES[split].start + j``.
+SEED_RANGES: dict[str, range] = {
+    "training": range(0, 5_000),
+    "training_eval": range(5_000, 10_000),
+    "quick": range(10_000, 100_000),
+    "validation": range(100_000, 200_000),
+    "test": range(200_000, 300_000),
+}
+#: Training env ``i`` of training seed ``s`` starts from ``TRAIN_SEED_STRIDE·s + i``.
+TRAIN_SEED_STRIDE = 100
+#: The held-out evaluation splits of the protocol.
+SPLITS = ("validation", "test")
+SEED_BASE: dict[str, int] = {split: SEED_RANGES[split].start for split in SPLITS}
+#: Training seeds of every (algorithm, task).
+TRAINING_SEEDS = (0, 1, 2, 3, 4)
+#: Training budgets in agent decisions (SB3 ``num_timesteps``), by tier.
+BUDGETS: dict[str, int] = {"smoke": 2_000, "short": 50_000, "standard": 300_000}
+
+_REFERENCE_FILE = Path(__file__).resolve().parent / "data" / f"reference_v{PROTOCOL_VERSION}_test.json"
+
+
+def task_id(task: str) -> str:
+    """The official id of a task given by name (``TruckSeat``) or id; ``ValueError`` naming it otherwise."""
+    if task in OFFICIAL_TASKS:
+        return OFFICIAL_TASKS[task]
+    if task in TASK_IDS:
+        return task
+    raise ValueError(f"unknown task {task!r}; official tasks: {list(OFFICIAL_TASKS)}")
+
+
+def task_name(task: str) -> str:
+    """The name of an official task given by name or by any registered version's id
+    (``SeatEnv/PaperSeat-v0``, ``seat_env:`` ids too: :func:`seat_env.envs.parse_env_id`)."""
+    from .envs import parse_env_id
+
+    try:
+        name = parse_env_id(task)[1] if isinstance(task, str) else None
+    except ValueError:
+        name = None
+    if name not in OFFICIAL_TASKS:
+        raise ValueError(f"unknown task {task!r}; official tasks: {list(OFFICIAL_TASKS)}")
+    return name
+
+
+def seeds(split: str) -> int:
+    """Seed of episode 0 of every cell of ``split`` (``"validation"`` or ``"test"``)."""
+    if split not in SEED_BASE:
+        raise ValueError(f"unknown split {split!r}; splits: {list(SPLITS)}")
+    return SEED_BASE[split]
+
+
+def cells(task: str, split: str = "test") -> list[dict[str, Any]]:
+    """The evaluation cells of a task on a split: ``[{"env_kwargs": {...}, "episodes": n}, ...]``
+    (one per seat mass of :data:`SPLIT_SEAT_MASSES`, or one drawn-mass cell on TruckSeatRandom)."""
+    name = task_name(task)
+    seeds(split)  # names an unknown split
+    n = EPISODES[name]
+    if name == "TruckSeatRandom":  # the mass is drawn per episode from the randomisation box
+        return [{"env_kwargs": {}, "episodes": n}]
+    return [{"env_kwargs": {"seat_mass": m}, "episodes": n} for m in SPLIT_SEAT_MASSES[split]]
+
+
+def cell_key(cell_or_record: Mapping[str, Any]) -> float | None:
+    """The key of a cell, or of an episode record's cell: its seat mass, ``None`` when drawn."""
+    return (cell_or_record.get("env_kwargs") or {}).get("seat_mass")
+
+
+def cell_means(records: Sequence[Mapping[str, Any]]) -> dict[Any, dict[str, Any]]:
+    """Per cell (seat mass, ``None`` when drawn): episode means of the score metrics and the return,
+    the episode count and whether any episode failed (ended early: an end-stop contact on the truck
+    tasks, a non-physical state on any task)."""
+    groups: dict[Any, list[Mapping[str, Any]]] = {}
+    for r in records:
+        groups.setdefault(cell_key(r), []).append(r)
+    out = {}
+    for key, recs in groups.items():
+        means = {}
+        for k in SCORE_METRICS:
+            v = np.array([np.nan if r["metrics"].get(k) is None else r["metrics"][k] for r in recs], dtype=float)
+            means[k] = float(v.mean())
+        failed = any(bool(r.get("terminated")) for r in recs)
+        ret = [r.get("return") for r in recs]
+        out[key] = {"metrics": means, "n": len(recs), "failed": failed,
+                    "return": float(np.mean(ret)) if all(x is not None for x in ret) else math.nan}
+    return out
+
+
+def task_score(records: Sequence[Mapping[str, Any]] | Mapping[Any, Mapping[str, Any]],
+               reference: Sequence[Mapping[str, Any]] | Mapping[Any, Mapping[str, Any]]) -> dict[str, Any]:
+    """The score of a policy's protocol episodes on one task against the reference's (module docstring).
+
+    ``records`` and ``reference``: episode records on the same task and split, or their
+    :func:`cell_means`. Returns ``{"score", "log_score", "ratios": {metric: R_k}, "failed",
+    "return"}``; ``score`` is 0 and ``log_score`` ``-inf`` for a failed policy.
+    """
+    pol = records if isinstance(records, Mapping) else cell_means(records)
+    ref = reference if isinstance(reference, Mapping) else cell_means(reference)
+    missing = sorted(set(pol) ^ set(ref), key=str)
+    if missing:
+        raise ValueError(f"policy and reference cover different cells (seat masses {missing})")
+    lo, hi = -math.log(DEGRADATION_FLOOR), math.log(IMPROVEMENT_CAP)
+    failed = any(c["failed"] for c in pol.values())
+    clipped, logs = [], {k: [] for k in SCORE_METRICS}
+    for key in pol:
+        for k in SCORE_METRICS:
+            p, q = pol[key]["metrics"][k], ref[key]["metrics"][k]
+            if not math.isfinite(q) or q <= 0:
+                raise ValueError(f"metric {k!r} of cell {key!r}: the reference needs a finite positive value, got {q!r}")
+            if not math.isfinite(p):
+                if failed:  # an episode that ended before the metric's window has none; the score is 0 anyway
+                    logs[k].append(math.nan)
+                    continue
+                raise ValueError(f"metric {k!r} of cell {key!r}: the policy's value is {p!r} in episodes that ran "
+                                 f"to the end")
+            lr = math.inf if p <= 0 else math.log(q / p)
+            logs[k].append(lr)
+            clipped.append(min(max(lr, lo), hi))
+    log_score = -math.inf if failed else float(np.mean(clipped))
+    # R_k: inf where the policy's metric is 0 in some cell, None where a failed episode left it undefined
+    ratios = {k: None if any(math.isnan(x) for x in v) else
+              (float(math.exp(np.mean(v))) if all(math.isfinite(x) for x in v) else math.inf)
+              for k, v in logs.items()}
+    rets = [c.get("return", math.nan) for c in pol.values()]
+    return {"score": math.exp(log_score), "log_score": log_score, "ratios": ratios, "failed": failed,
+            "return": float(np.mean(rets))}
+
+
+def reference_metrics(task: str) -> dict[float | None, dict[str, float]]:
+    """The reference's (``smc_qft``'s) episode means of the target metrics on ``task``'s test cells,
+    ``{cell key: {metric: value}}``, as this protocol version's shipped file holds them (computed by
+    ``train.protocol.evaluate_task(task, "smc_qft")``; a slow test recomputes it)."""
+    name = task_name(task)
+    data = json.loads(_REFERENCE_FILE.read_text(encoding="utf-8"))
+    return {None if key == "null" else float(key): dict(cell["metrics"]) for key, cell in data[name].items()}
+
+
+def score(task: str, policy_metrics: Mapping[Any, Mapping[str, float]], *, failed: bool = False,
+          split: str = "test") -> dict[str, Any]:
+    """The protocol score of metrics a user computed on ``task``'s test cells (D4RL's
+    ``get_normalized_score``): ``policy_metrics`` maps each cell's key (its seat mass in kg, ``None``
+    for TruckSeatRandom's drawn-mass cell) to the episode means of :data:`SCORE_METRICS`; ``failed``
+    says whether any episode ended early. Returns :func:`task_score`'s dict, the per-metric ratios
+    beside the score. An unknown task, a cell of another split, a missing cell or metric is refused
+    with a ``ValueError`` that names it."""
+    name = task_name(task)
+    if split != "test":
+        seeds(split)  # names an unknown split
+        raise ValueError(f"split {split!r}: the shipped reference covers the test cells only")
+    want = {cell_key(c) for c in cells(name, "test")}
+    got = {None if k is None else float(k) for k in policy_metrics}
+    other = sorted(got - want, key=str)
+    if other:
+        where = [s for s in SPLITS if other[0] in {cell_key(c) for c in cells(name, s)}]
+        raise ValueError(f"{name}: cell(s) {other} are not test cells ({want})"
+                         + (f"; {other[0]} is a {where[0]} cell" if where else ""))
+    lacking = sorted(want - got, key=str)
+    if lacking:
+        raise ValueError(f"{name}: policy_metrics lacks the test cell(s) {lacking}")
+    pol = {}
+    for key, metrics in policy_metrics.items():
+        absent = [k for k in SCORE_METRICS if k not in metrics]
+        if absent:
+            raise ValueError(f"{name}, cell {key!r}: missing metric(s) {absent}; the score needs {list(SCORE_METRICS)}")
+        pol[None if key is None else float(key)] = {"metrics": {k: float(metrics[k]) for k in SCORE_METRICS},
+                                                    "failed": bool(failed)}
+    ref = {key: {"metrics": m, "failed": False} for key, m in reference_metrics(name).items()}
+    out = task_score(pol, ref)
+    del out["return"]
+    return out
+
+
+def protocol_version_of(line: Mapping[str, Any]) -> int:
+    """The protocol version a result line was written under (lines before the field: version 1)."""
+    return int(line.get("protocol_version", 1))
