@@ -28,6 +28,10 @@ metrics: on the truck tasks an end-stop contact ends the episode, on every task 
 state does. Beside the score the per-metric ratios ``R_k = exp(mean_c ln r_ck)`` (unclipped) are
 reported, so no one number hides a trade.
 
+**The next version's score** (:func:`task_score_v2`, for the v2 tasks; docs/protocol.md): anchored
+at no control = 0 and ``smc_qft`` = 1, a 2× loss anywhere below 1 whatever the gains, strictly
+increasing in every metric (no cap ties), a saturated peak force left out.
+
 **Versions.** :data:`PROTOCOL_VERSION` names this protocol; every sweep result line records it as
 ``protocol_version`` (lines written before the field are version 1), and ``seat-env report``
 refuses to pool lines of different versions.
@@ -45,8 +49,9 @@ import numpy as np
 __all__ = ["PROTOCOL_VERSION", "OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE_METRICS", "IMPROVEMENT_CAP",
            "DEGRADATION_FLOOR", "SEAT_MASSES", "VALIDATION_SEAT_MASSES", "QUICK_SEAT_MASSES", "SPLIT_SEAT_MASSES",
            "EPISODES", "SEED_RANGES", "TRAIN_SEED_STRIDE", "SPLITS", "SEED_BASE", "TRAINING_SEEDS", "BUDGETS", "task_id", "task_name",
-           "cells", "seeds", "cell_key", "cell_means", "task_score", "reference_metrics", "score",
-           "protocol_version_of"]
+           "cells", "seeds", "cell_key", "cell_means", "task_score", "reference_metrics", "no_control_metrics",
+           "score", "protocol_version_of", "NO_CONTROL", "GAIN_SCALE", "SATURATION", "force_limit",
+           "task_score_v2"]
 
 #: The version of this protocol (its tasks, cells, seeds and score); recorded on every result line.
 PROTOCOL_VERSION = 1
@@ -214,13 +219,105 @@ def task_score(records: Sequence[Mapping[str, Any]] | Mapping[Any, Mapping[str, 
             "return": float(np.mean(rets))}
 
 
+def _anchor(task: str, which: str) -> dict[float | None, dict[str, float]]:
+    name = task_name(task)
+    data = json.loads(_REFERENCE_FILE.read_text(encoding="utf-8"))["tasks"][name][which]
+    return {None if key == "null" else float(key): dict(cell["metrics"]) for key, cell in data.items()}
+
+
 def reference_metrics(task: str) -> dict[float | None, dict[str, float]]:
     """The reference's (``smc_qft``'s) episode means of the target metrics on ``task``'s test cells,
     ``{cell key: {metric: value}}``, as this protocol version's shipped file holds them (computed by
-    ``train.protocol.evaluate_task(task, "smc_qft")``; a slow test recomputes it)."""
+    ``train.protocol.evaluate_task(task, "smc_qft")``; a test recomputes the deterministic tasks')."""
+    return _anchor(task, "reference")
+
+
+def no_control_metrics(task: str) -> dict[float | None, dict[str, float]]:
+    """The same for :data:`NO_CONTROL` (``passive``: the actuator does nothing), the lower anchor of
+    the v2 score."""
+    return _anchor(task, "no_control")
+
+
+# --------------------------------------------------------------------------- the score of version 2
+#: The policy that anchors the v2 score at 0: no control (the passive seat).
+NO_CONTROL = "passive"
+#: How far one metric of one cell can lift the v2 score: a gain ``l = ln(ref/pol)`` counts as
+#: ``GAIN_SCALE·tanh(l/GAIN_SCALE)``, never more than ``ln 2`` (a 2× gain), while the worst loss counts in full.
+GAIN_SCALE = math.log(2.0)
+#: A cell's peak force is left out of the v2 score where the reference's reaches this fraction of
+#: the actuator's force limit: there it measures the limit, not the controller.
+SATURATION = 0.99
+
+
+def force_limit(task: str) -> float:
+    """The largest force the task's actuator can exert, N: on the truck tasks the relief pressure times
+    the piston area (``seat_env.params.HydraulicParams``), on PaperSeat the ideal actuator's
+    ``max_force`` (``TaskConfig``)."""
+    from .envs.config import TASK_DEFAULTS, TaskConfig
+    from .params import ModelParams
+
     name = task_name(task)
-    data = json.loads(_REFERENCE_FILE.read_text(encoding="utf-8"))
-    return {None if key == "null" else float(key): dict(cell["metrics"]) for key, cell in data[name].items()}
+    if TASK_DEFAULTS[name].get("model", TaskConfig.model) == "seat_only":
+        return float(TASK_DEFAULTS[name].get("max_force", TaskConfig.max_force))
+    h = ModelParams().hydraulic
+    return h.relief_pressure * h.piston_area
+
+
+def _goodness(pol: Mapping[Any, Mapping[str, float]], ref: Mapping[Any, Mapping[str, float]],
+              limit: float) -> tuple[float, dict[str, list[float]], list[tuple[Any, str]]]:
+    """``G = min_ck l_ck + mean_ck GAIN_SCALE·tanh(l_ck/GAIN_SCALE)`` over the cells and metrics that
+    count, the log ratios ``l_ck = ln(ref/pol)`` per metric, and the (cell, metric) pairs left out."""
+    logs: dict[str, list[float]] = {k: [] for k in SCORE_METRICS}
+    counted, left_out = [], []
+    for key in ref:
+        for k in SCORE_METRICS:
+            p, q = pol[key][k], ref[key][k]
+            lr = math.inf if p <= 0 else math.log(q / p) if q > 0 else -math.inf
+            logs[k].append(lr)
+            if k == "peak_force" and q >= SATURATION * limit:
+                left_out.append((key, k))
+                continue
+            counted.append(lr)
+    worst = min(counted)
+    soft = [GAIN_SCALE * math.tanh(x / GAIN_SCALE) if math.isfinite(x) else math.copysign(GAIN_SCALE, x)
+            for x in counted]
+    return worst + math.fsum(soft) / len(soft), logs, left_out
+
+
+def task_score_v2(task: str, policy: Mapping[Any, Mapping[str, float]], *, failed: bool = False,
+                  reference: Mapping[Any, Mapping[str, float]] | None = None,
+                  no_control: Mapping[Any, Mapping[str, float]] | None = None) -> dict[str, Any]:
+    """The v2 score of a policy's cell means (``{cell key: {metric: value}}``) on ``task``:
+
+        G(x) = min_ck l_ck + mean_ck s·tanh(l_ck / s),  l_ck = ln(ref_ck / x_ck),  s = ln 2,
+        S = 1 − G(x) / G(no control),
+
+    over the cells ``c`` and target metrics ``k``, the peak force left out of a cell where the
+    reference's reaches :data:`SATURATION` of the actuator's limit. ``S`` is 1 for the reference
+    (``G = 0``) and 0 for :data:`NO_CONTROL`; below 0 a policy is worse than no control. A run
+    that fails (an episode ended early) scores at most 0: ``min(S, 0)``, or 0 where its metrics are
+    undefined.
+    Its properties (``docs/protocol.md``, each a test): a loss of 2× or more on any metric of any
+    cell scores below 1 whatever the gains (the gains add at most ``ln 2``, the worst loss counts
+    in full); a policy as good everywhere and better somewhere scores above 1; ``G`` grows strictly
+    with every metric's gain (no cap ties two policies, one better than the other everywhere). The
+    per-metric ratios ``R_k = exp(mean_c l_ck)`` come beside it."""
+    ref = reference if reference is not None else reference_metrics(task)
+    none = no_control if no_control is not None else no_control_metrics(task)
+    defined = all(v is not None and math.isfinite(v) for m in policy.values() for v in (m[k] for k in SCORE_METRICS))
+    if failed and not defined:  # an episode that ended before the metrics' window: nothing to rank but the failure
+        return {"score": 0.0, "goodness": None, "ratios": {k: None for k in SCORE_METRICS}, "failed": True,
+                "left_out": []}
+    limit = force_limit(task)
+    g, logs, left_out = _goodness(policy, ref, limit)
+    g_none = _goodness(none, ref, limit)[0]
+    if not g_none < 0:
+        raise ValueError(f"{task_name(task)}: the no-control anchor must score below the reference (G = {g_none})")
+    ratios = {k: math.exp(math.fsum(v) / len(v)) if all(math.isfinite(x) for x in v) else
+              (math.inf if any(x == math.inf for x in v) else 0.0) for k, v in logs.items()}
+    score = 1.0 - g / g_none
+    return {"score": min(score, 0.0) if failed else score, "goodness": g, "ratios": ratios, "failed": bool(failed),
+            "left_out": [{"cell": c, "metric": k} for c, k in left_out]}
 
 
 def score(task: str, policy_metrics: Mapping[Any, Mapping[str, float]], *, failed: bool = False,

@@ -58,22 +58,31 @@ def test_the_score_of_user_metrics_is_the_shipped_results_score():
     assert checked >= 100
 
 
-def test_the_shipped_reference_is_the_standard_sweep_s():
+def test_the_shipped_anchors_are_the_standard_sweep_s():
+    """smc_qft's cells are the standard sweep's reference.json, passive's its passive lines."""
     shipped = json.loads((ROOT / "docs/results/standard/reference.json").read_text())
+    lines = [json.loads(x) for x in (ROOT / "docs/results/standard/results.jsonl").read_text().splitlines() if x]
+    passive = {x["task"]: x for x in lines if x.get("algorithm") == benchmark.NO_CONTROL and x.get("status") == "ok"}
     for task in benchmark.OFFICIAL_TASKS:
         ref = benchmark.reference_metrics(task)
         assert {("null" if k is None else str(k)): m for k, m in ref.items()} == \
             {k: c["metrics"] for k, c in shipped[task].items()}, task
+        none = {c: {k: m[k] for k in benchmark.SCORE_METRICS} for c, m in _cells_of_line(passive[task]).items()}
+        assert benchmark.no_control_metrics(task) == none, task
 
 
+@pytest.mark.parametrize("anchor", ["reference", "no_control"])
 @pytest.mark.parametrize("task", ["PaperSeat", "TruckSeat"])
-def test_the_shipped_reference_is_what_smc_qft_gives_now(task):
-    """The deterministic tasks' reference cells, evaluated again (one episode per cell)."""
+def test_the_shipped_anchors_are_what_their_policies_give_now(task, anchor):
+    """The deterministic tasks' anchor cells (smc_qft's, passive's), evaluated again (one episode
+    per cell)."""
     from train.protocol import cell_means, evaluate_task
 
-    now = cell_means(evaluate_task(task, benchmark.REFERENCE, "test"))
-    for cell, metrics in benchmark.reference_metrics(task).items():
-        assert now[cell]["metrics"] == pytest.approx(metrics, rel=1e-9), (task, cell)
+    policy, shipped = {"reference": (benchmark.REFERENCE, benchmark.reference_metrics),
+                       "no_control": (benchmark.NO_CONTROL, benchmark.no_control_metrics)}[anchor]
+    now = cell_means(evaluate_task(task, policy, "test"))
+    for cell, metrics in shipped(task).items():
+        assert now[cell]["metrics"] == pytest.approx(metrics, rel=1e-9, abs=1e-12), (task, cell)
 
 
 @pytest.mark.parametrize("call, error", [
@@ -139,3 +148,94 @@ def test_no_other_module_declares_a_task_list_or_a_seed_range():
             if any("SEED" in n.upper() for n in names) and set(ints) & _SEED_STARTS:
                 found.append(f"{rel}:{line}: a seed range's bound {sorted(set(ints) & _SEED_STARTS)}")
     assert not found, found
+
+
+# ---------------------------------------------------------------------------- the v2 score's properties
+V2_TASKS = list(benchmark.OFFICIAL_TASKS)
+
+
+def _scaled(metrics: dict, factors: dict) -> dict:
+    """``metrics`` with each cell's metric ``k`` divided by ``factors.get((cell, k), 1)`` (> 1: better)."""
+    return {c: {k: v / factors.get((c, k), 1.0) for k, v in m.items()} for c, m in metrics.items()}
+
+
+def _counted(task: str):
+    """The (cell, metric) pairs the v2 score counts on ``task`` (the saturated peak forces left out)."""
+    ref = benchmark.reference_metrics(task)
+    out = {(d["cell"], d["metric"]) for d in benchmark.task_score_v2(task, ref)["left_out"]}
+    return [(c, k) for c in ref for k in benchmark.SCORE_METRICS if (c, k) not in out]
+
+
+@pytest.mark.parametrize("task", V2_TASKS)
+def test_v2_anchors_the_reference_at_one_and_no_control_at_zero(task):
+    assert benchmark.task_score_v2(task, benchmark.reference_metrics(task))["score"] == 1.0
+    assert benchmark.task_score_v2(task, benchmark.no_control_metrics(task))["score"] == 0.0
+
+
+@pytest.mark.parametrize("task", V2_TASKS)
+def test_v2_a_loss_of_2x_anywhere_scores_below_one_whatever_the_gains(task):
+    """Worse than the reference by 2× on one counted metric of one cell, 1000× better on every
+    other: below 1 (v1's capped mean gave such a policy up to its cap)."""
+    ref = benchmark.reference_metrics(task)
+    for cell, k in _counted(task):
+        factors = {(c, m): 1000.0 for c in ref for m in benchmark.SCORE_METRICS}
+        factors[cell, k] = 0.5
+        assert benchmark.task_score_v2(task, _scaled(ref, factors))["score"] < 1.0, (cell, k)
+
+
+def test_v1_hid_a_loss_that_v2_shows():
+    """The loss v1's compensatory score hid: tracking 8× worse, 2× better on the other three
+    metrics, in every cell, scored exactly 1 under v1."""
+    ref = benchmark.reference_metrics("TruckSeat")
+    factors = {(c, k): (0.125 if k == "tracking_rms" else 2.0) for c in ref for k in benchmark.SCORE_METRICS}
+    pol = _scaled(ref, factors)
+    v1 = benchmark.task_score({c: {"metrics": m, "failed": False} for c, m in pol.items()},
+                              {c: {"metrics": m, "failed": False} for c, m in ref.items()})
+    assert v1["score"] == pytest.approx(1.0, rel=1e-12)
+    assert benchmark.task_score_v2("TruckSeat", pol)["score"] < 0.5
+
+
+@pytest.mark.parametrize("task", V2_TASKS)
+def test_v2_as_good_everywhere_and_better_somewhere_scores_above_one(task):
+    ref = benchmark.reference_metrics(task)
+    for cell, k in _counted(task):
+        assert benchmark.task_score_v2(task, _scaled(ref, {(cell, k): 1.01}))["score"] > 1.0, (cell, k)
+
+
+@pytest.mark.parametrize("task", V2_TASKS)
+def test_v2_policies_10_percent_apart_everywhere_get_different_scores(task):
+    """No cap ties two policies one of which is 10 % better on every metric of every cell: random
+    metric sets from far worse than no control to far better than the reference, the better one
+    scores strictly higher (the PPO and SAC road runs that v1 tied at its cap included)."""
+    import numpy as np
+
+    ref = benchmark.reference_metrics(task)
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        factors = {(c, k): float(np.exp(rng.uniform(-8.0, 4.0))) for c in ref for k in benchmark.SCORE_METRICS}
+        base = _scaled(ref, factors)
+        better = _scaled(base, {(c, k): 1.1 for c in ref for k in benchmark.SCORE_METRICS})
+        assert benchmark.task_score_v2(task, better)["score"] > benchmark.task_score_v2(task, base)["score"]
+
+
+def test_v2_leaves_out_a_peak_force_the_reference_saturates():
+    """On the bump the reference's peak force sits at the actuator's limit at 70 and 100 kg: the
+    policy's peak force there does not move the score; elsewhere it does."""
+    task = "TruckSeatBump"
+    ref = benchmark.reference_metrics(task)
+    out = benchmark.task_score_v2(task, ref)["left_out"]
+    saturated = [c for c, m in ref.items() if m["peak_force"] >= benchmark.SATURATION * benchmark.force_limit(task)]
+    assert saturated and out == [{"cell": c, "metric": "peak_force"} for c in saturated]
+    for c in saturated:
+        assert benchmark.task_score_v2(task, _scaled(ref, {(c, "peak_force"): 1.5}))["score"] == 1.0
+    free = next(c for c in ref if c not in saturated)
+    assert benchmark.task_score_v2(task, _scaled(ref, {(free, "peak_force"): 1.5}))["score"] > 1.0
+
+
+def test_v2_reports_the_ratios_beside_the_score_and_a_failure_never_above_no_control():
+    ref = benchmark.reference_metrics("TruckSeat")
+    out = benchmark.task_score_v2("TruckSeat", _scaled(ref, {(c, "awk_rms"): 3.0 for c in ref}))
+    assert out["ratios"] == pytest.approx({"tracking_rms": 1, "chattering_energy": 1, "peak_force": 1, "awk_rms": 3})
+    assert benchmark.task_score_v2("TruckSeat", ref, failed=True)["score"] == 0.0
+    worse = _scaled(ref, {(c, "tracking_rms"): 1e-3 for c in ref})
+    assert benchmark.task_score_v2("TruckSeat", worse, failed=True)["score"] < 0.0

@@ -314,6 +314,31 @@ def run_times(folder: str) -> str:
     return "\n".join(out)
 
 
+def v2_rescored(folder: str) -> str:
+    """A shipped sweep's v1 results (protocol version 1's tasks) re-scored with the v2 score, as a check
+    of the formula: per method and task the scores of its seeds, low–high; not v2 results."""
+    from seat_env import benchmark
+
+    from .report import score_table
+    from .sweep import read_results
+
+    def cells(line):
+        return {(float(label.split()[0]) if label.endswith(" kg") else None): m for label, m in line["metrics"].items()}
+
+    tasks, table = score_table(read_results(ROOT / folder))
+    order = [t for t in benchmark.OFFICIAL_TASKS if t in tasks]
+    out = ["| method (v1 runs) | " + " | ".join(order) + " |", "|---|" + "---|" * len(order)]
+    rows = []
+    for algo, per in table.items():
+        spans = []
+        for task in order:
+            scores = sorted(benchmark.task_score_v2(task, cells(r), failed=r["failed"])["score"] for r in per.get(task, []))
+            lo, hi = (f"{round(x, 2) + 0.0:.2f}" for x in (scores[0], scores[-1])) if scores else ("—", "—")
+            spans.append(lo if lo == hi else f"{lo} – {hi}")
+        rows.append((algo, f"| `{algo}` | " + " | ".join(spans) + " |"))
+    return "\n".join(out + [row for _, row in sorted(rows)])
+
+
 #: What a region may ask for, by name; each returns the region's Markdown from its source.
 GENERATORS: dict[str, Callable[..., str]] = {
     "task_ids": task_ids,
@@ -329,6 +354,7 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "per_task": per_task,
     "task_ratios": task_ratios,
     "aggregate": aggregate,
+    "v2_rescored": v2_rescored,
 }
 
 
