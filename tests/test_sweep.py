@@ -218,3 +218,46 @@ def test_eta_comes_from_each_methods_own_wall_times():
     assert untimed == 1
     assert sweep._fmt_remaining(seconds, untimed) == "ETA > 10m15s (+ 1 run whose method has no finished run yet)"
     assert sweep._fmt_remaining(*sweep.remaining_seconds(timed, remaining[:3], workers=1)) == "ETA 20m00s"
+
+
+def test_a_second_sweep_on_an_out_in_use_is_refused_and_a_dead_one_holds_nothing(tmp_path):
+    """One sweep per ``--out``: while a process holds ``OUT/.sweep.lock`` a second ``run_sweep``
+    refuses before it starts Ray or touches the folder, naming the holder; a holder killed with
+    SIGKILL leaves the lock free (the OS releases it)."""
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    held = sweep._lock_out(out)
+    (out / sweep.RESULTS).write_text("")
+    (out / "sweep.yaml").write_bytes(SMOKE.read_bytes())  # the same sweep: resumable, but running
+    with pytest.raises(sweep.SweepError, match=r"in use by another seat-env sweep \(pid \d+ on .*, since "):
+        sweep.run_sweep(SMOKE, out, num_cpus=2, progress=False)
+    assert sorted(p.name for p in out.iterdir()) == [sweep.LOCK, sweep.RESULTS, "sweep.yaml"]  # nothing written
+    held.close()
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time\nfrom pathlib import Path\n"
+                               "from train import sweep\nlock = sweep._lock_out(Path(sys.argv[1]))\nprint('held', flush=True)\n"
+                               "time.sleep(600)\n", str(out)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(sweep.SweepError, match=f"pid {holder.pid} "):
+            sweep._lock_out(out)
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait(timeout=30)
+    sweep._lock_out(out).close()  # the dead process holds nothing
+
+
+def test_a_report_pools_two_commits_only_when_told(tmp_path):
+    from train import report
+
+    line = json.loads((ROOT / "docs/results/short/results.jsonl").read_text().splitlines()[-1])
+    lines = [{**line, "trial": f"{line['trial']}-{c}", "versions": {**line["versions"], "seat_env_source": c}}
+             for c in ("aaaa", "bbbb+dirty", None)]
+    (tmp_path / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
+    with pytest.raises(ValueError, match=r"trials of 2 commits of seat_env \(aaaa \(1\), bbbb\+dirty \(1\)\).*--allow-mixed"):
+        report.build_report(tmp_path, n_resamples=100, plots=False)
+    assert report.build_report(tmp_path, n_resamples=100, plots=False, allow_mixed=True)["markdown"]
+    assert main(["report", str(tmp_path), "--no-plots", "--resamples", "100"]) == 2
+    assert main(["report", str(tmp_path), "--no-plots", "--resamples", "100", "--allow-mixed"]) == 0

@@ -31,7 +31,8 @@ from . import protocol
 from .formatting import format_value
 from .sweep import algorithm_label, load_sweep, plan_trials, read_results
 
-__all__ = ["algorithm_label", "score_table", "better_on_all", "not_yet_run", "seed_table", "build_report", "main"]
+__all__ = ["algorithm_label", "score_table", "better_on_all", "not_yet_run", "seed_table", "commits", "build_report",
+           "main"]
 
 
 def score_table(results: Sequence[Mapping[str, Any]]) -> tuple[list[str], dict[str, dict[str, list[dict]]]]:
@@ -133,12 +134,32 @@ def _ci(t: Sequence[float]) -> str:
     return f"{format_value(p)} [{format_value(lo)}, {format_value(hi)}]"
 
 
-def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots: bool = True) -> dict[str, Any]:
-    """Write ``OUT/report/`` from ``OUT/results.jsonl``; returns ``{"markdown", "files", "aggregates"}``."""
+def commits(results: Sequence[Mapping[str, Any]]) -> dict[str, int]:
+    """``{commit: trials}`` of the ok lines that recorded the commit they ran on
+    (``versions.seat_env_source``; ``+dirty`` marks a checkout with changes, another source)."""
+    out: dict[str, int] = {}
+    for r in results:
+        v = (r.get("versions") or {}).get("seat_env_source")
+        if r.get("status") == "ok" and v is not None:
+            out[str(v)] = out.get(str(v), 0) + 1
+    return out
+
+
+def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots: bool = True,
+                 allow_mixed: bool = False) -> dict[str, Any]:
+    """Write ``OUT/report/`` from ``OUT/results.jsonl``; returns ``{"markdown", "files", "aggregates"}``.
+
+    Lines of two protocol versions are never pooled; lines that ran on two commits of seat_env are
+    pooled only with ``allow_mixed`` (lines that recorded none count with any)."""
     out = Path(out)
     results = read_results(out)
     if not results:
         raise ValueError(f"{out}: no results.jsonl with trial lines (run seat-env sweep first)")
+    ran_on = commits(results)
+    if len(ran_on) > 1 and not allow_mixed:
+        raise ValueError(f"{out}/results.jsonl: trials of {len(ran_on)} commits of seat_env ("
+                         + ", ".join(f"{c} ({n})" for c, n in sorted(ran_on.items())) + "); pool them only on "
+                         "purpose (--allow-mixed), after checking that the physics and the training did not change")
     versions = Counter(protocol_version_of(r) for r in results)
     if len(versions) > 1:
         raise ValueError(f"{out}/results.jsonl: lines of protocol versions "
@@ -294,12 +315,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("dir", metavar="DIR", help="the --out folder of seat-env sweep")
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--resamples", type=int, default=protocol.N_BOOTSTRAP)
+    ap.add_argument("--allow-mixed", action="store_true",
+                    help="pool trials that ran on different commits of seat_env (refused otherwise)")
     args = ap.parse_args(argv)
     if args.resamples < 100:
         print(f"seat-env report: error: --resamples must be >= 100, got {args.resamples}", file=sys.stderr)
         return 2
     try:
-        res = build_report(args.dir, n_resamples=args.resamples, plots=not args.no_plots)
+        res = build_report(args.dir, n_resamples=args.resamples, plots=not args.no_plots, allow_mixed=args.allow_mixed)
     except ValueError as exc:
         print(f"seat-env report: error: {exc}", file=sys.stderr)
         return 2

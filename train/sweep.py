@@ -42,6 +42,7 @@ import argparse
 import json
 import math
 import os
+import platform
 import re
 import shutil
 import sys
@@ -367,10 +368,37 @@ def _reference_means(spec: Mapping[str, Any], out: Path) -> tuple[dict[str, dict
     return {t: have[t] for t in spec["tasks"] if t in have}, pending
 
 
+#: The file a running sweep holds an exclusive lock on, inside its ``--out`` (released by the OS
+#: when the process ends, however it ends: a dead sweep holds nothing).
+LOCK = ".sweep.lock"
+
+
+def _lock_out(out: Path):
+    """Hold ``OUT/.sweep.lock`` for this process (``fcntl.flock``); SweepError naming the holder
+    when another sweep runs on ``out``. Returns the open lock file (close it to release)."""
+    import fcntl
+
+    out.mkdir(parents=True, exist_ok=True)
+    fh = open(out / LOCK, "a+", encoding="utf-8")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.seek(0)
+        holder = fh.read().strip() or "another process"
+        fh.close()
+        raise SweepError(f"--out {str(out)!r} is in use by another seat-env sweep ({holder}); wait for it to end "
+                         f"or use another --out") from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"pid {os.getpid()} on {platform.node()}, since {time.strftime('%Y-%m-%d %H:%M:%S')}\n")
+    fh.flush()
+    return fh
+
+
 def _check_out(spec_path: Path, out: Path, overwrite: bool) -> bool:
     """Whether ``out`` must be emptied first; SweepError when it holds something else and not ``overwrite``."""
     stamp = out / "sweep.yaml"
-    if not (out.exists() and any(out.iterdir())):
+    if not (out.exists() and any(p.name != LOCK for p in out.iterdir())):
         return False
     same = stamp.is_file() and stamp.read_bytes() == spec_path.read_bytes()
     if not same and not overwrite:
@@ -385,8 +413,10 @@ def _check_out(spec_path: Path, out: Path, overwrite: bool) -> bool:
 
 
 def _prepare_out(spec_path: Path, out: Path, wipe: bool) -> None:
-    if wipe:
-        shutil.rmtree(out)
+    if wipe:  # everything but the lock this process holds
+        for p in out.iterdir():
+            if p.name != LOCK:
+                shutil.rmtree(p) if p.is_dir() and not p.is_symlink() else p.unlink()
     out.mkdir(parents=True, exist_ok=True)
     stamp = out / "sweep.yaml"
     if not stamp.is_file():
@@ -500,9 +530,11 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
         trials = [t for t in trials if t["algorithm"] in algorithms]
     _check_overrides(trials)
     out = Path(out).resolve()
-    wipe = _check_out(spec_path, out, overwrite)
-    started = _connect(address, num_cpus)
+    wipe = _check_out(spec_path, out, overwrite)  # reads only: refuses a folder of something else untouched
+    lock = _lock_out(out)  # before anything is written or wiped: one sweep per --out
+    started = False
     try:
+        started = _connect(address, num_cpus)
         _prepare_out(spec_path, out, wipe)
         earlier = [r for r in read_results(out) if r.get("status") == "ok"]
         finished = {r["trial"] for r in earlier}
@@ -596,6 +628,7 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
     finally:
         if started and shutdown:
             ray.shutdown()
+        lock.close()
 
 
 def _parser() -> argparse.ArgumentParser:
