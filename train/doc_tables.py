@@ -146,6 +146,17 @@ def randomization() -> str:
     return "\n".join(out)
 
 
+def input_classes() -> str:
+    """The seat test's platform input classes (``seat_env.road.shaker.INPUT_CLASSES``)."""
+    from seat_env.road.shaker import INPUT_CLASSES
+
+    out = ["| class | high-pass Hz / poles | low-pass Hz / poles | G0 (m/s²)²/Hz | r.m.s. m/s² | band Hz | source |",
+           "|---|---|---|---|---|---|---|"]
+    out += [f"| {c.name} | {c.hp_hz:g} / {c.hp_poles} | {c.lp_hz:g} / {c.lp_poles} | {c.g0:g} | {c.rms:g} | "
+            f"{c.band[0]:g}–{c.band[1]:g} | {_cell_text(c.source)} |" for c in INPUT_CLASSES.values()]
+    return "\n".join(out)
+
+
 # --------------------------------------------------------------------------- shipped agents
 def shipped_agents() -> str:
     """One row per shipped agent, from its sidecar: the run it is, and the seeds it was picked from."""
@@ -347,6 +358,7 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "observations": observations,
     "parameters": parameters,
     "randomization": randomization,
+    "input_classes": input_classes,
     "shipped_agents": shipped_agents,
     "results_aggregate": results_aggregate,
     "results_summary": results_summary,

@@ -7,7 +7,8 @@ model), ``n_envs``, ``sample(t) -> (z, z_dot)`` with arrays of shape ``(n_tracks
 ``resample(index, rng)`` (new random realisation for one env; a no-op for deterministic ones).
 
 References (:class:`SineReference`, :class:`ZeroReference`) are desired seat motions with
-``sample(t) -> (x_hd, xdot_hd, xddot_hd)``.
+``sample(t) -> (x_hd, xdot_hd, xddot_hd)``. The seat test's platform inputs (ISO 10326-1 input
+classes, :func:`platform_acceleration`) are acceleration records of their own (``shaker``).
 
 See ``docs/excitation.md`` for the formulas, their sources and the defaults.
 """
@@ -24,6 +25,7 @@ from .iso8608 import (
     isotropic_coherence,
 )
 from .reference import SineReference, ZeroReference
+from .shaker import INPUT_CLASSES, InputClass, platform_acceleration, target_psd
 from .sweep import (
     RoadSweep,
     SprungMassSweep,
@@ -55,4 +57,8 @@ __all__ = [
     "REFERENCES",
     "make_excitation",
     "make_reference",
+    "INPUT_CLASSES",
+    "InputClass",
+    "platform_acceleration",
+    "target_psd",
 ]
