@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from seat_env import benchmark
+from train.sweep import line_cells
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,12 +37,6 @@ def test_the_reference_scores_one_and_a_uniformly_better_policy_its_factor():
         assert benchmark.score(task, better, failed=True)["score"] == 0.0
 
 
-def _cells_of_line(line: dict) -> dict:
-    """A shipped result line's per-cell metric means, keyed as the benchmark's cells are."""
-    return {(float(label.split()[0]) if label.endswith(" kg") else None): metrics
-            for label, metrics in line["metrics"].items()}
-
-
 def test_the_score_of_user_metrics_is_the_shipped_results_score():
     """Every test-split line of the standard sweep: its cells' metrics scored by
     ``benchmark.score`` give the score and ratios the sweep recorded (same reference file)."""
@@ -50,7 +45,7 @@ def test_the_score_of_user_metrics_is_the_shipped_results_score():
     for line in lines:
         if line.get("status") != "ok" or line["failed"]:
             continue
-        out = benchmark.score(line["task"], _cells_of_line(line))
+        out = benchmark.score(line["task"], line_cells(line))
         assert out["score"] == pytest.approx(line["score"], rel=1e-9), line["trial"]
         for k, r in line["ratios"].items():  # None: inf in JSON (a metric of 0 somewhere)
             assert (out["ratios"][k] == math.inf) if r is None else out["ratios"][k] == pytest.approx(r, rel=1e-9)
@@ -67,7 +62,7 @@ def test_the_shipped_anchors_are_the_standard_sweep_s():
         ref = benchmark.reference_metrics(task)
         assert {("null" if k is None else str(k)): m for k, m in ref.items()} == \
             {k: c["metrics"] for k, c in shipped[task].items()}, task
-        none = {c: {k: m[k] for k in benchmark.SCORE_METRICS} for c, m in _cells_of_line(passive[task]).items()}
+        none = {c: {k: m[k] for k in benchmark.SCORE_METRICS} for c, m in line_cells(passive[task]).items()}
         assert benchmark.no_control_metrics(task) == none, task
 
 

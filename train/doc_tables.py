@@ -331,10 +331,7 @@ def v2_rescored(folder: str) -> str:
     from seat_env import benchmark
 
     from .report import score_table
-    from .sweep import read_results
-
-    def cells(line):
-        return {(float(label.split()[0]) if label.endswith(" kg") else None): m for label, m in line["metrics"].items()}
+    from .sweep import line_cells, read_results
 
     tasks, table = score_table(read_results(ROOT / folder))
     order = [t for t in benchmark.OFFICIAL_TASKS if t in tasks]
@@ -343,7 +340,7 @@ def v2_rescored(folder: str) -> str:
     for algo, per in table.items():
         spans = []
         for task in order:
-            scores = sorted(benchmark.task_score_v2(task, cells(r), failed=r["failed"])["score"] for r in per.get(task, []))
+            scores = sorted(benchmark.task_score_v2(task, line_cells(r), failed=r["failed"])["score"] for r in per.get(task, []))
             lo, hi = (f"{round(x, 2) + 0.0:.2f}" for x in (scores[0], scores[-1])) if scores else ("—", "—")
             spans.append(lo if lo == hi else f"{lo} – {hi}")
         rows.append((algo, f"| `{algo}` | " + " | ".join(spans) + " |"))

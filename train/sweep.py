@@ -267,6 +267,13 @@ def _cell_metric_means(records: Sequence[Mapping[str, Any]]) -> dict[str, dict[s
     return out
 
 
+def line_cells(line: Mapping[str, Any]) -> dict[float | None, dict[str, float]]:
+    """A result line's per-cell metric means keyed as ``seat_env.benchmark`` keys cells (the seat
+    mass in kg, ``None`` for a drawn mass): the inverse of the labels :func:`run_trial` writes."""
+    return {(None if label == "drawn" else float(label.removesuffix(" kg"))): dict(metrics)
+            for label, metrics in line["metrics"].items()}
+
+
 def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, Any], split: str,
               eval_env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
     """Train (learned trials) and evaluate one trial; the JSON line's fields (without ``status``)."""
