@@ -87,7 +87,10 @@ def test_the_report_says_which_code_and_libraries_its_trials_ran_on(tmp_path):
                            "not recorded (1 trial); stable_baselines3 2.9.2;")
     assert "numpy 2.4.6;" in text and "9.9" not in text
     (tmp_path / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
-    assert f"Versions: {text}." in report.build_report(tmp_path, n_resamples=100, plots=False)["markdown"]
+    with pytest.raises(ValueError, match="trials of 2 commits of seat_env"):  # pooled only when told
+        report.build_report(tmp_path, n_resamples=100, plots=False)
+    assert f"Versions: {text}." in report.build_report(tmp_path, n_resamples=100, plots=False,
+                                                       allow_mixed=True)["markdown"]
 
 
 SHIPPED = sorted(p.parent for p in (Path(__file__).parents[1] / "docs" / "results").glob("*/results.jsonl"))
