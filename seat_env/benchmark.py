@@ -39,6 +39,7 @@ refuses to pool lines of different versions.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from pathlib import Path
@@ -219,9 +220,14 @@ def task_score(records: Sequence[Mapping[str, Any]] | Mapping[Any, Mapping[str, 
             "return": float(np.mean(rets))}
 
 
+@functools.lru_cache(maxsize=1)
+def _anchor_file() -> dict[str, Any]:
+    """The shipped anchors of this protocol version, read once per process."""
+    return json.loads(_REFERENCE_FILE.read_text(encoding="utf-8"))["tasks"]
+
+
 def _anchor(task: str, which: str) -> dict[float | None, dict[str, float]]:
-    name = task_name(task)
-    data = json.loads(_REFERENCE_FILE.read_text(encoding="utf-8"))["tasks"][name][which]
+    data = _anchor_file()[task_name(task)][which]
     return {None if key == "null" else float(key): dict(cell["metrics"]) for key, cell in data.items()}
 
 
