@@ -10,12 +10,26 @@ computed themselves:
 >>> ref = benchmark.reference_metrics("TruckSeat")           # smc_qft on the test cells
 >>> benchmark.score("TruckSeat", ref)["score"]
 1.0
+>>> benchmark.score("TruckSeat", benchmark.no_control_metrics("TruckSeat"))["score"]  # passive
+0.0
 >>> twice_as_good = {cell: {k: v / 2 for k, v in m.items()} for cell, m in ref.items()}
 >>> out = benchmark.score("TruckSeat", twice_as_good)
->>> round(out["score"], 6), {k: round(r, 6) for k, r in out["ratios"].items()}["tracking_rms"]
-(2.0, 2.0)
+>>> round(out["score"], 3), {k: round(r, 6) for k, r in out["ratios"].items()}["tracking_rms"]
+(1.343, 2.0)
 
-**Score of a policy on a task** (reference :data:`REFERENCE` = ``smc_qft``). For every
+**Versions.** This is protocol 2 (:data:`PROTOCOL_VERSION`): the ``-v2`` tasks, whose every
+episode is a new draw (no test episode is a training or selection episode), and the anchored score
+:func:`task_score_v2`. Protocol 1 (the ``-v1``/``-v0`` ids, deterministic on three tasks, the capped
+score :func:`task_score`) is kept to read and report the results written under it
+(:data:`PROTOCOL_TASKS`, :data:`PROTOCOL_EPISODES`; every function that depends on the version
+takes ``version``). Every sweep result line records its ``protocol_version`` (lines written before
+the field are version 1), and ``seat-env report`` refuses to pool lines of different versions.
+
+**The v2 score** (:func:`task_score_v2`; docs/protocol.md): anchored at no control = 0 and
+``smc_qft`` = 1, a 2× loss anywhere below 1 whatever the gains, strictly increasing in every metric
+(no cap ties), a saturated peak force left out.
+
+**The v1 score** (reference :data:`REFERENCE` = ``smc_qft``). For every
 evaluation cell ``c`` (a seat mass; ``TruckSeatRandom`` has one cell, its masses are drawn) and
 every target metric ``k`` of :data:`SCORE_METRICS` (all "lower is better"), the ratio
 ``r_ck = mean_ref_ck / mean_pol_ck`` of the episode means. The score is the geometric mean
@@ -27,14 +41,6 @@ so ``smc_qft`` scores exactly 1 and a policy ``x`` times better on every metric 
 metrics: on the truck tasks an end-stop contact ends the episode, on every task a non-physical
 state does. Beside the score the per-metric ratios ``R_k = exp(mean_c ln r_ck)`` (unclipped) are
 reported, so no one number hides a trade.
-
-**The next version's score** (:func:`task_score_v2`, for the v2 tasks; docs/protocol.md): anchored
-at no control = 0 and ``smc_qft`` = 1, a 2× loss anywhere below 1 whatever the gains, strictly
-increasing in every metric (no cap ties), a saturated peak force left out.
-
-**Versions.** :data:`PROTOCOL_VERSION` names this protocol; every sweep result line records it as
-``protocol_version`` (lines written before the field are version 1), and ``seat-env report``
-refuses to pool lines of different versions.
 """
 
 from __future__ import annotations
@@ -52,20 +58,26 @@ __all__ = ["PROTOCOL_VERSION", "OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE
            "EPISODES", "SEED_RANGES", "TRAIN_SEED_STRIDE", "SPLITS", "SEED_BASE", "TRAINING_SEEDS", "BUDGETS", "task_id", "task_name",
            "cells", "seeds", "cell_key", "cell_means", "task_score", "reference_metrics", "no_control_metrics",
            "score", "protocol_version_of", "NO_CONTROL", "GAIN_SCALE", "SATURATION", "force_limit",
-           "task_score_v2"]
+           "task_score_v2", "score_cells", "VERSIONS", "PROTOCOL_TASKS", "PROTOCOL_EPISODES", "MIN_EPISODES",
+           "QUICK_EPISODES", "QUICK_DEFAULT_MASSES", "ALL_SPLITS", "anchors_path"]
 
 #: The version of this protocol (its tasks, cells, seeds and score); recorded on every result line.
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
+#: Every version's protocol this module can still read.
+VERSIONS = (1, 2)
 
-#: The official tasks and the version of each that the protocol scores (``docs/protocol.md``): the
-#: version whose return orders the reference policies most like the score.
-OFFICIAL_TASKS: dict[str, str] = {
-    "PaperSeat": "SeatEnv/PaperSeat-v1",
-    "TruckSeat": "SeatEnv/TruckSeat-v1",
-    "TruckSeatRandom": "SeatEnv/TruckSeatRandom-v1",
-    "TruckSeatRoad": "SeatEnv/TruckSeatRoad-v0",
-    "TruckSeatBump": "SeatEnv/TruckSeatBump-v1",
+_TASKS = ("PaperSeat", "TruckSeat", "TruckSeatRandom", "TruckSeatRoad", "TruckSeatBump")
+#: The official id of every task, per protocol version (``docs/protocol.md``). Version 2: the
+#: ``-v2`` ids (episodes drawn per seed, the road task's tires unilateral, a reward that teaches).
+#: Version 1: the version whose return ordered the reference policies most like its score.
+PROTOCOL_TASKS: dict[int, dict[str, str]] = {
+    1: {"PaperSeat": "SeatEnv/PaperSeat-v1", "TruckSeat": "SeatEnv/TruckSeat-v1",
+        "TruckSeatRandom": "SeatEnv/TruckSeatRandom-v1", "TruckSeatRoad": "SeatEnv/TruckSeatRoad-v0",
+        "TruckSeatBump": "SeatEnv/TruckSeatBump-v1"},
+    2: {task: f"SeatEnv/{task}-v2" for task in _TASKS},
 }
+#: The official tasks of this protocol and their ids.
+OFFICIAL_TASKS: dict[str, str] = PROTOCOL_TASKS[PROTOCOL_VERSION]
 TASK_IDS = tuple(OFFICIAL_TASKS.values())
 REFERENCE = "smc_qft"
 #: Target metrics of the score (docs/metrics.md); lower is better for each.
@@ -81,14 +93,27 @@ SEAT_MASSES = (50.0, 70.0, 100.0)
 #: none of the test masses, so a choice made on validation is made on other episodes even where
 #: an episode does not depend on its seed (PaperSeat, TruckSeat, TruckSeatBump).
 VALIDATION_SEAT_MASSES = (55.0, 75.0, 95.0)
-#: Seat masses of ``seat-env compare`` (its quick look: the test masses, 70 kg alone on most tasks).
+#: Seat masses of the quick split (``seat-env compare``'s look: the test masses; 70 kg alone on
+#: every task but TruckSeat unless ``--full``).
 QUICK_SEAT_MASSES = SEAT_MASSES
+#: The quick split's masses per task without ``--full`` (the others: 70 kg).
+QUICK_DEFAULT_MASSES: dict[str, tuple[float, ...]] = {"TruckSeat": SEAT_MASSES}
+#: Episodes per cell of the quick split.
+QUICK_EPISODES = 10
 #: Seat masses of each split's cells.
-SPLIT_SEAT_MASSES: dict[str, tuple[float, ...]] = {"validation": VALIDATION_SEAT_MASSES, "test": SEAT_MASSES}
-#: Episodes per cell: 1 on the deterministic tasks; on the randomised ones the number that puts the
-#: 95 % CI of each target metric of smc_qft within +-5 % of its mean (measured, docs/protocol.md).
-EPISODES: dict[str, int] = {"PaperSeat": 1, "TruckSeat": 1, "TruckSeatBump": 1, "TruckSeatRoad": 16,
-                            "TruckSeatRandom": 160}
+SPLIT_SEAT_MASSES: dict[str, tuple[float, ...]] = {"quick": QUICK_SEAT_MASSES, "validation": VALIDATION_SEAT_MASSES,
+                                                   "test": SEAT_MASSES}
+#: Smallest number of episodes of a v2 cell: every cell then carries an estimate of its episodes' spread.
+MIN_EPISODES = 8
+#: Episodes per cell of the held-out splits, per protocol version: the number that puts the 95 % CI
+#: of each target metric of smc_qft within +-5 % of its mean (measured on the validation cells,
+#: ``train.protocol.episodes_needed``; docs/protocol.md), at least :data:`MIN_EPISODES` in version 2.
+#: Version 1: one episode on its three deterministic tasks.
+PROTOCOL_EPISODES: dict[int, dict[str, int]] = {
+    1: {"PaperSeat": 1, "TruckSeat": 1, "TruckSeatBump": 1, "TruckSeatRoad": 16, "TruckSeatRandom": 160},
+    2: {"PaperSeat": 8, "TruckSeat": 8, "TruckSeatBump": 8, "TruckSeatRoad": 30, "TruckSeatRandom": 155},
+}
+EPISODES: dict[str, int] = PROTOCOL_EPISODES[PROTOCOL_VERSION]
 
 #: The one seed table: which seeds each use may draw episodes from (disjoint ranges). Training env
 #: ``i`` of training seed ``s`` starts from ``TRAIN_SEED_STRIDE·s + i``; training-time evaluation
@@ -105,22 +130,37 @@ SEED_RANGES: dict[str, range] = {
 TRAIN_SEED_STRIDE = 100
 #: The held-out evaluation splits of the protocol.
 SPLITS = ("validation", "test")
-SEED_BASE: dict[str, int] = {split: SEED_RANGES[split].start for split in SPLITS}
+#: Every split a cell may belong to: the quick look (``seat-env compare``) and the held-out splits.
+ALL_SPLITS = ("quick",) + SPLITS
+SEED_BASE: dict[str, int] = {split: SEED_RANGES[split].start for split in ALL_SPLITS}
 #: Training seeds of every (algorithm, task).
 TRAINING_SEEDS = (0, 1, 2, 3, 4)
 #: Training budgets in agent decisions (SB3 ``num_timesteps``), by tier.
 BUDGETS: dict[str, int] = {"smoke": 2_000, "short": 50_000, "standard": 300_000}
 
-_REFERENCE_FILE = Path(__file__).resolve().parent / "data" / f"reference_v{PROTOCOL_VERSION}_test.json"
+_DATA = Path(__file__).resolve().parent / "data"
 
 
-def task_id(task: str) -> str:
-    """The official id of a task given by name (``TruckSeat``) or id; ``ValueError`` naming it otherwise."""
-    if task in OFFICIAL_TASKS:
-        return OFFICIAL_TASKS[task]
-    if task in TASK_IDS:
+def anchors_path(version: int = PROTOCOL_VERSION) -> Path:
+    """The shipped anchors (the reference's and no control's test-cell means) of a protocol version."""
+    return _DATA / f"reference_v{_version(version)}_test.json"
+
+
+def _version(version: Any) -> int:
+    if isinstance(version, bool) or version not in VERSIONS:
+        raise ValueError(f"unknown protocol version {version!r}; versions: {list(VERSIONS)}")
+    return int(version)
+
+
+def task_id(task: str, version: int = PROTOCOL_VERSION) -> str:
+    """The official id of a task given by name (``TruckSeat``) or id under a protocol version;
+    ``ValueError`` naming it otherwise."""
+    tasks = PROTOCOL_TASKS[_version(version)]
+    if task in tasks:
+        return tasks[task]
+    if task in tasks.values():
         return task
-    raise ValueError(f"unknown task {task!r}; official tasks: {list(OFFICIAL_TASKS)}")
+    raise ValueError(f"unknown task {task!r}; official tasks of protocol {version}: {list(tasks)}")
 
 
 def task_name(task: str) -> str:
@@ -138,21 +178,30 @@ def task_name(task: str) -> str:
 
 
 def seeds(split: str) -> int:
-    """Seed of episode 0 of every cell of ``split`` (``"validation"`` or ``"test"``)."""
+    """Seed of episode 0 of every cell of ``split`` (``"quick"``, ``"validation"`` or ``"test"``)."""
     if split not in SEED_BASE:
-        raise ValueError(f"unknown split {split!r}; splits: {list(SPLITS)}")
+        raise ValueError(f"unknown split {split!r}; splits: {list(ALL_SPLITS)}")
     return SEED_BASE[split]
 
 
-def cells(task: str, split: str = "test") -> list[dict[str, Any]]:
+def cells(task: str, split: str = "test", version: int = PROTOCOL_VERSION, *,
+          full: bool = False) -> list[dict[str, Any]]:
     """The evaluation cells of a task on a split: ``[{"env_kwargs": {...}, "episodes": n}, ...]``
-    (one per seat mass of :data:`SPLIT_SEAT_MASSES`, or one drawn-mass cell on TruckSeatRandom)."""
+    (one per seat mass of :data:`SPLIT_SEAT_MASSES`, or one drawn-mass cell on TruckSeatRandom).
+
+    The quick split (``seat-env compare``) has :data:`QUICK_EPISODES` episodes per cell and, unless
+    ``full``, the masses of :data:`QUICK_DEFAULT_MASSES` (70 kg on the tasks it does not name)."""
     name = task_name(task)
     seeds(split)  # names an unknown split
-    n = EPISODES[name]
+    if split == "quick":
+        n = QUICK_EPISODES
+        masses = SPLIT_SEAT_MASSES["quick"] if full else QUICK_DEFAULT_MASSES.get(name, (70.0,))
+    else:
+        n = PROTOCOL_EPISODES[_version(version)][name]
+        masses = SPLIT_SEAT_MASSES[split]
     if name == "TruckSeatRandom":  # the mass is drawn per episode from the randomisation box
         return [{"env_kwargs": {}, "episodes": n}]
-    return [{"env_kwargs": {"seat_mass": m}, "episodes": n} for m in SPLIT_SEAT_MASSES[split]]
+    return [{"env_kwargs": {"seat_mass": m}, "episodes": n} for m in masses]
 
 
 def cell_key(cell_or_record: Mapping[str, Any]) -> float | None:
@@ -220,28 +269,28 @@ def task_score(records: Sequence[Mapping[str, Any]] | Mapping[Any, Mapping[str, 
             "return": float(np.mean(rets))}
 
 
-@functools.lru_cache(maxsize=1)
-def _anchor_file() -> dict[str, Any]:
-    """The shipped anchors of this protocol version, read once per process."""
-    return json.loads(_REFERENCE_FILE.read_text(encoding="utf-8"))["tasks"]
+@functools.lru_cache(maxsize=None)
+def _anchor_file(version: int) -> dict[str, Any]:
+    """The shipped anchors of a protocol version, read once per process."""
+    return json.loads(anchors_path(version).read_text(encoding="utf-8"))["tasks"]
 
 
-def _anchor(task: str, which: str) -> dict[float | None, dict[str, float]]:
-    data = _anchor_file()[task_name(task)][which]
+def _anchor(task: str, which: str, version: int) -> dict[float | None, dict[str, float]]:
+    data = _anchor_file(_version(version))[task_name(task)][which]
     return {None if key == "null" else float(key): dict(cell["metrics"]) for key, cell in data.items()}
 
 
-def reference_metrics(task: str) -> dict[float | None, dict[str, float]]:
+def reference_metrics(task: str, version: int = PROTOCOL_VERSION) -> dict[float | None, dict[str, float]]:
     """The reference's (``smc_qft``'s) episode means of the target metrics on ``task``'s test cells,
-    ``{cell key: {metric: value}}``, as this protocol version's shipped file holds them (computed by
-    ``train.protocol.evaluate_task(task, "smc_qft")``; a test recomputes the deterministic tasks')."""
-    return _anchor(task, "reference")
+    ``{cell key: {metric: value}}``, as a protocol version's shipped file holds them (written by
+    ``python -m train.protocol anchors``; a test recomputes them)."""
+    return _anchor(task, "reference", version)
 
 
-def no_control_metrics(task: str) -> dict[float | None, dict[str, float]]:
+def no_control_metrics(task: str, version: int = PROTOCOL_VERSION) -> dict[float | None, dict[str, float]]:
     """The same for :data:`NO_CONTROL` (``passive``: the actuator does nothing), the lower anchor of
     the v2 score."""
-    return _anchor(task, "no_control")
+    return _anchor(task, "no_control", version)
 
 
 # --------------------------------------------------------------------------- the score of version 2
@@ -292,7 +341,8 @@ def _goodness(pol: Mapping[Any, Mapping[str, float]], ref: Mapping[Any, Mapping[
 
 def task_score_v2(task: str, policy: Mapping[Any, Mapping[str, float]], *, failed: bool = False,
                   reference: Mapping[Any, Mapping[str, float]] | None = None,
-                  no_control: Mapping[Any, Mapping[str, float]] | None = None) -> dict[str, Any]:
+                  no_control: Mapping[Any, Mapping[str, float]] | None = None,
+                  version: int = PROTOCOL_VERSION) -> dict[str, Any]:
     """The v2 score of a policy's cell means (``{cell key: {metric: value}}``) on ``task``:
 
         G(x) = min_ck l_ck + mean_ck s·tanh(l_ck / s),  l_ck = ln(ref_ck / x_ck),  s = ln 2,
@@ -307,9 +357,13 @@ def task_score_v2(task: str, policy: Mapping[Any, Mapping[str, float]], *, faile
     cell scores below 1 whatever the gains (the gains add at most ``ln 2``, the worst loss counts
     in full); a policy as good everywhere and better somewhere scores above 1; ``G`` grows strictly
     with every metric's gain (no cap ties two policies, one better than the other everywhere). The
-    per-metric ratios ``R_k = exp(mean_c l_ck)`` come beside it."""
-    ref = reference if reference is not None else reference_metrics(task)
-    none = no_control if no_control is not None else no_control_metrics(task)
+    per-metric ratios ``R_k = exp(mean_c l_ck)`` come beside it. ``reference`` and ``no_control``
+    default to the shipped test-cell anchors of protocol ``version`` (1 to re-score v1 results)."""
+    ref = reference if reference is not None else reference_metrics(task, version)
+    none = no_control if no_control is not None else no_control_metrics(task, version)
+    missing = sorted((set(ref) | set(none)) ^ set(policy), key=str)
+    if missing:
+        raise ValueError(f"{task_name(task)}: policy and anchors cover different cells (seat masses {missing})")
     defined = all(v is not None and math.isfinite(v) for m in policy.values() for v in (m[k] for k in SCORE_METRICS))
     if failed and not defined:  # an episode that ended before the metrics' window: nothing to rank but the failure
         return {"score": 0.0, "goodness": None, "ratios": {k: None for k in SCORE_METRICS}, "failed": True,
@@ -326,23 +380,53 @@ def task_score_v2(task: str, policy: Mapping[Any, Mapping[str, float]], *, faile
             "left_out": [{"cell": c, "metric": k} for c, k in left_out]}
 
 
+def score_cells(task: str, policy: Sequence[Mapping[str, Any]] | Mapping[Any, Mapping[str, Any]],
+                reference: Sequence[Mapping[str, Any]] | Mapping[Any, Mapping[str, Any]],
+                no_control: Sequence[Mapping[str, Any]] | Mapping[Any, Mapping[str, Any]] | None = None, *,
+                version: int = PROTOCOL_VERSION) -> dict[str, Any]:
+    """The score of a policy's protocol episodes on one task, against the anchors' episodes on the
+    same cells (each given as episode records or their :func:`cell_means`), under a protocol
+    version: :func:`task_score` against ``reference`` (version 1) or :func:`task_score_v2` between
+    ``no_control`` and ``reference`` (version 2, which needs both). What ``sweep``, ``select`` and
+    the reward check score a run with. Returns the score's dict with the run's mean ``return``."""
+    version = _version(version)
+    pol = policy if isinstance(policy, Mapping) else cell_means(policy)
+    ref = reference if isinstance(reference, Mapping) else cell_means(reference)
+    if version == 1:
+        return task_score(pol, ref)
+    if no_control is None:
+        raise ValueError(f"{task_name(task)}: the protocol {version} score needs the no-control anchor "
+                         f"({NO_CONTROL}'s cells) beside the reference's")
+    none = no_control if isinstance(no_control, Mapping) else cell_means(no_control)
+
+    def metrics(cm: Mapping[Any, Mapping[str, Any]]) -> dict[Any, dict[str, float]]:
+        return {key: dict(c["metrics"]) for key, c in cm.items()}
+
+    out = task_score_v2(task, metrics(pol), failed=any(c["failed"] for c in pol.values()), reference=metrics(ref),
+                        no_control=metrics(none), version=version)
+    out["return"] = float(np.mean([c.get("return", math.nan) for c in pol.values()]))
+    return out
+
+
 def score(task: str, policy_metrics: Mapping[Any, Mapping[str, float]], *, failed: bool = False,
-          split: str = "test") -> dict[str, Any]:
+          split: str = "test", version: int = PROTOCOL_VERSION) -> dict[str, Any]:
     """The protocol score of metrics a user computed on ``task``'s test cells (D4RL's
     ``get_normalized_score``): ``policy_metrics`` maps each cell's key (its seat mass in kg, ``None``
     for TruckSeatRandom's drawn-mass cell) to the episode means of :data:`SCORE_METRICS`; ``failed``
-    says whether any episode ended early. Returns :func:`task_score`'s dict, the per-metric ratios
-    beside the score. An unknown task, a cell of another split, a missing cell or metric is refused
-    with a ``ValueError`` that names it."""
+    says whether any episode ended early. Returns the score's dict (:func:`task_score_v2`'s under
+    protocol 2, :func:`task_score`'s under 1), the per-metric ratios beside the score. An unknown
+    task, a cell of another split, a missing cell or metric, an unknown version is refused with a
+    ``ValueError`` that names it."""
+    version = _version(version)
     name = task_name(task)
     if split != "test":
         seeds(split)  # names an unknown split
         raise ValueError(f"split {split!r}: the shipped reference covers the test cells only")
-    want = {cell_key(c) for c in cells(name, "test")}
+    want = {cell_key(c) for c in cells(name, "test", version)}
     got = {None if k is None else float(k) for k in policy_metrics}
     other = sorted(got - want, key=str)
     if other:
-        where = [s for s in SPLITS if other[0] in {cell_key(c) for c in cells(name, s)}]
+        where = [s for s in SPLITS if other[0] in {cell_key(c) for c in cells(name, s, version)}]
         raise ValueError(f"{name}: cell(s) {other} are not test cells ({want})"
                          + (f"; {other[0]} is a {where[0]} cell" if where else ""))
     lacking = sorted(want - got, key=str)
@@ -355,8 +439,11 @@ def score(task: str, policy_metrics: Mapping[Any, Mapping[str, float]], *, faile
             raise ValueError(f"{name}, cell {key!r}: missing metric(s) {absent}; the score needs {list(SCORE_METRICS)}")
         pol[None if key is None else float(key)] = {"metrics": {k: float(metrics[k]) for k in SCORE_METRICS},
                                                     "failed": bool(failed)}
-    ref = {key: {"metrics": m, "failed": False} for key, m in reference_metrics(name).items()}
-    out = task_score(pol, ref)
+
+    def anchor(which) -> dict[Any, dict[str, Any]]:
+        return {key: {"metrics": m, "failed": False} for key, m in which(name, version).items()}
+
+    out = score_cells(name, pol, anchor(reference_metrics), anchor(no_control_metrics), version=version)
     del out["return"]
     return out
 

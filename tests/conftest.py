@@ -1,8 +1,8 @@
 """Shared test configuration: the ``legacy_id`` marker.
 
 The default run shows no warning a user should act on, so tests build the official ids. A test
-whose point is a ``-v0`` id (its ``exp(−c)`` reward, its registration staying unchanged) is
-marked ``legacy_id``: Gymnasium's "out of date" notice for those ids is expected there, and only
+whose point is an older id (a ``-v0`` id's ``exp(−c)`` reward, a ``-v1`` reward, the literal sweep
+a ``-v2`` episode draw refuses, a registration staying unchanged) is marked ``legacy_id``: Gymnasium's "out of date" notice for those ids is expected there, and only
 there it is filtered.
 """
 
@@ -11,11 +11,11 @@ from __future__ import annotations
 import pytest
 
 #: Gymnasium's deprecation notice for an id with a newer version (its text starts with a colour code).
-LEGACY_NOTICE = r"ignore:.*The environment SeatEnv/\w+-v0 is out of date:DeprecationWarning"
+LEGACY_NOTICE = r"ignore:.*The environment SeatEnv/\w+-v[01] is out of date:DeprecationWarning"
 
 
 def pytest_configure(config):
-    config.addinivalue_line("markers", "legacy_id: the test builds a -v0 id on purpose (its out-of-date notice "
+    config.addinivalue_line("markers", "legacy_id: the test builds a -v0 or -v1 id on purpose (its out-of-date notice "
                                        "is filtered)")
 
 

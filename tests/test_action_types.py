@@ -45,7 +45,7 @@ except ImportError:  # the jax cases are skipped
 pytestmark = pytest.mark.filterwarnings("ignore:the matrix subclass:PendingDeprecationWarning")
 
 N = 3  # envs of the vector env
-MODELS = ("SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1")  # truck and seat-only
+MODELS = ("SeatEnv/TruckSeat-v2", "SeatEnv/PaperSeat-v2")  # truck and seat-only
 KINDS = ("single", "vector")
 #: Per-step action values: inside [-1, 1], the bounds, and beyond them (clipped).
 FLOAT_VALUES = (0.25, -0.5, 1.0, 3.0, -1.0, 0.0, -2.5)

@@ -1,4 +1,4 @@
-"""Reference policies: hand-computed laws, fairness, and the chapter's claims on PaperSeat-v1."""
+"""Reference policies: hand-computed laws, fairness, and the chapter's claims on PaperSeat-v2."""
 
 from __future__ import annotations
 
@@ -125,7 +125,7 @@ class RecordingDict(dict):
 
 @pytest.mark.parametrize("name", baselines.available())
 def test_policy_sees_only_observation_and_nominal_params(name):
-    env = gym.make("SeatEnv/TruckSeatRandom-v1", episode_duration=0.05)
+    env = gym.make("SeatEnv/TruckSeatRandom-v2", episode_duration=0.05)
     obs, info = env.reset(seed=1)
     policy = baselines.make(name, env)
     # the policy keeps nothing of the env
@@ -139,7 +139,7 @@ def test_policy_sees_only_observation_and_nominal_params(name):
     a1, _ = policy.predict(obs)
     # an env with other (randomised) true parameters gives the same nominal_params, so the same
     # observation gives the same action: nothing true leaks in
-    _, info2 = gym.make("SeatEnv/TruckSeatRandom-v1", episode_duration=0.05).reset(seed=2)
+    _, info2 = gym.make("SeatEnv/TruckSeatRandom-v2", episode_duration=0.05).reset(seed=2)
     assert info2["true_params"] != info["true_params"]
     other = baselines.make(name)
     other.reset(info2["nominal_params"])
@@ -165,7 +165,7 @@ def run_episode(env_id: str, name: str, **kwargs) -> dict:
 
 @pytest.fixture(scope="module")
 def paper_results():
-    return {(name, mass): run_episode("SeatEnv/PaperSeat-v1", name, seat_mass=mass)
+    return {(name, mass): run_episode("SeatEnv/PaperSeat-v2", name, seat_mass=mass)
             for name in ("smc", "smc_qft") for mass in (50.0, 70.0, 100.0)}
 
 
@@ -182,7 +182,7 @@ def test_chapter_claims_on_paper_seat(paper_results, mass):
     assert qft["peak_force"] < smc["peak_force"]
 
 
-@pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeat-v1", "SeatEnv/TruckSeatRandom-v1"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeat-v2", "SeatEnv/TruckSeatRandom-v2"])
 def test_both_controllers_track_the_hydraulic_seat(env_id):
     passive = run_episode(env_id, "passive", episode_duration=4.0)
     for name in ("smc", "smc_qft"):

@@ -26,15 +26,23 @@ def test_imports_without_the_training_stack():
     assert out[0] == "[]" and out[1] == "1.0"
 
 
-def test_the_reference_scores_one_and_a_uniformly_better_policy_its_factor():
-    for task in benchmark.OFFICIAL_TASKS:
-        ref = benchmark.reference_metrics(task)
-        assert benchmark.score(task, ref)["score"] == 1.0
+@pytest.mark.parametrize("version", benchmark.VERSIONS)
+def test_the_reference_scores_one_and_a_uniformly_better_policy_more(version):
+    """Under either version the reference scores 1 and a policy 1.5× better everywhere has ratios
+    of 1.5; v1 scores it 1.5 (its geometric mean), v2 above 1 with ``G = l + s·tanh(l/s)``,
+    ``l = ln 1.5``; a failed run scores 0."""
+    for task in benchmark.PROTOCOL_TASKS[version]:
+        ref = benchmark.reference_metrics(task, version)
+        assert benchmark.score(task, ref, version=version)["score"] == 1.0
         better = {c: {k: v / 1.5 for k, v in m.items()} for c, m in ref.items()}
-        out = benchmark.score(task, better)
-        assert out["score"] == pytest.approx(1.5, rel=1e-12)
+        out = benchmark.score(task, better, version=version)
+        if version == 1:
+            assert out["score"] == pytest.approx(1.5, rel=1e-12)
+        else:
+            lr, s = math.log(1.5), benchmark.GAIN_SCALE  # G: the worst gain plus the mean softened gain
+            assert out["goodness"] == pytest.approx(lr + s * math.tanh(lr / s), rel=1e-12) and out["score"] > 1.0
         assert out["ratios"] == pytest.approx({k: 1.5 for k in benchmark.SCORE_METRICS}, rel=1e-12)
-        assert benchmark.score(task, better, failed=True)["score"] == 0.0
+        assert benchmark.score(task, better, failed=True, version=version)["score"] == 0.0
 
 
 def test_the_score_of_user_metrics_is_the_shipped_results_score():
@@ -45,7 +53,8 @@ def test_the_score_of_user_metrics_is_the_shipped_results_score():
     for line in lines:
         if line.get("status") != "ok" or line["failed"]:
             continue
-        out = benchmark.score(line["task"], line_cells(line))
+        assert benchmark.protocol_version_of(line) == 1
+        out = benchmark.score(line["task"], line_cells(line), version=1)
         assert out["score"] == pytest.approx(line["score"], rel=1e-9), line["trial"]
         for k, r in line["ratios"].items():  # None: inf in JSON (a metric of 0 somewhere)
             assert (out["ratios"][k] == math.inf) if r is None else out["ratios"][k] == pytest.approx(r, rel=1e-9)
@@ -58,12 +67,12 @@ def test_the_shipped_anchors_are_the_standard_sweep_s():
     shipped = json.loads((ROOT / "docs/results/standard/reference.json").read_text())
     lines = [json.loads(x) for x in (ROOT / "docs/results/standard/results.jsonl").read_text().splitlines() if x]
     passive = {x["task"]: x for x in lines if x.get("algorithm") == benchmark.NO_CONTROL and x.get("status") == "ok"}
-    for task in benchmark.OFFICIAL_TASKS:
-        ref = benchmark.reference_metrics(task)
+    for task in benchmark.PROTOCOL_TASKS[1]:
+        ref = benchmark.reference_metrics(task, 1)
         assert {("null" if k is None else str(k)): m for k, m in ref.items()} == \
             {k: c["metrics"] for k, c in shipped[task].items()}, task
         none = {c: {k: m[k] for k in benchmark.SCORE_METRICS} for c, m in line_cells(passive[task]).items()}
-        assert benchmark.no_control_metrics(task) == none, task
+        assert benchmark.no_control_metrics(task, 1) == none, task
 
 
 @pytest.mark.parametrize("anchor", ["reference", "no_control"])
@@ -97,7 +106,7 @@ def test_bad_input_is_refused_naming_it(call, error):
 def test_the_seed_table_is_disjoint_and_the_splits_start_it():
     ranges = sorted(benchmark.SEED_RANGES.values(), key=lambda r: r.start)
     assert all(a.stop <= b.start for a, b in zip(ranges, ranges[1:]))
-    assert benchmark.SEED_BASE == {s: benchmark.SEED_RANGES[s].start for s in benchmark.SPLITS}
+    assert benchmark.SEED_BASE == {s: benchmark.SEED_RANGES[s].start for s in benchmark.ALL_SPLITS}
     top_training_seed = benchmark.TRAIN_SEED_STRIDE * max(benchmark.TRAINING_SEEDS) + 99
     assert top_training_seed in benchmark.SEED_RANGES["training"]
 
@@ -106,7 +115,7 @@ def test_a_report_refuses_lines_of_two_protocol_versions(tmp_path):
     from train import report
 
     line = json.loads((ROOT / "docs/results/short/results.jsonl").read_text().splitlines()[-1])
-    lines = [line, {**line, "trial": "x", "protocol_version": benchmark.PROTOCOL_VERSION + 1}]
+    lines = [line, {**line, "trial": "x", "protocol_version": 2}]
     (tmp_path / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
     with pytest.raises(ValueError, match=r"protocol versions 1 \(1 lines\), 2 \(1 lines\)"):
         report.build_report(tmp_path, n_resamples=10, plots=False)

@@ -53,26 +53,26 @@ def test_no_notice_once_compiled(monkeypatch, caplog):
 
     from seat_env.envs import _shell
 
-    env = gym.make("SeatEnv/TruckSeat-v1", episode_duration=0.002)
+    env = gym.make("SeatEnv/TruckSeat-v2", episode_duration=0.002)
     env.reset(seed=0)
     env.step(np.zeros(1, np.float32))  # compiled now (its own notice, on a cold cache, is not what is tested)
     caplog.clear()
     monkeypatch.setattr(_jit, "_announced", False)
     with caplog.at_level(logging.WARNING, logger="seat_env"):
         _jit.announce_compile(_shell.step_kernel("truck", 1, False), _shell.RESET_KERNELS["truck"])
-        gym.make("SeatEnv/TruckSeat-v1")
+        gym.make("SeatEnv/TruckSeat-v2")
     assert not [r for r in caplog.records if r.name == "seat_env"]
 
 
 def test_evaluate_prints_a_line_per_chunk_when_not_a_tty(capsys):
     assert not sys.stderr.isatty()
-    evaluate("SeatEnv/TruckSeat-v1", "passive", episodes=3, seed=10_000, num_envs=2,
+    evaluate("SeatEnv/TruckSeat-v2", "passive", episodes=3, seed=10_000, num_envs=2,
              env_kwargs={"episode_duration": 0.01, "t_reach": 0.0})
     err = capsys.readouterr().err.splitlines()
     assert err == [
-        "evaluate: passive on SeatEnv/TruckSeat-v1: episodes 0..1 of 3 ...",
+        "evaluate: passive on SeatEnv/TruckSeat-v2: episodes 0..1 of 3 ...",
         err[1],
-        "evaluate: passive on SeatEnv/TruckSeat-v1: episodes 2..2 of 3 ...",
+        "evaluate: passive on SeatEnv/TruckSeat-v2: episodes 2..2 of 3 ...",
         err[3],
     ]
     assert err[1].startswith("evaluate: [1/2] 2 episodes done, ") and err[3].startswith("evaluate: [2/2] 1 episodes")

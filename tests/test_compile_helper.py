@@ -66,11 +66,11 @@ needs_two_cpus = pytest.mark.skipif(_compile_helper._usable_cpus() < 2, reason="
 
 @needs_two_cpus
 def test_the_user_process_loads_the_shell_the_helper_compiled_and_steps_the_same(tmp_path):
-    with_helper = _cold_run("SeatEnv/TruckSeat-v1", tmp_path / "a")
+    with_helper = _cold_run("SeatEnv/TruckSeat-v2", tmp_path / "a")
     assert with_helper["started"] == [True] and with_helper["helper_exit"] == [0]
     # the shell came from the cache the helper wrote (the user's process waited for it), not compiled here
     assert (with_helper["hits"], with_helper["misses"]) == (1, 0)
-    alone = _cold_run("SeatEnv/TruckSeat-v1", tmp_path / "b", helper=False)
+    alone = _cold_run("SeatEnv/TruckSeat-v2", tmp_path / "b", helper=False)
     assert alone["started"] == [False]
     assert (alone["hits"], alone["misses"]) == (0, 1)
     assert with_helper["trace"] == alone["trace"]  # bit for bit
@@ -78,7 +78,7 @@ def test_the_user_process_loads_the_shell_the_helper_compiled_and_steps_the_same
 
 @needs_two_cpus
 def test_the_seat_only_model_has_its_helper_too(tmp_path):
-    run = _cold_run("SeatEnv/PaperSeat-v1", tmp_path)
+    run = _cold_run("SeatEnv/PaperSeat-v2", tmp_path)
     assert run["started"] == [True] and run["helper_exit"] == [0]
     assert (run["hits"], run["misses"]) == (1, 0)
 
@@ -87,7 +87,7 @@ def test_the_seat_only_model_has_its_helper_too(tmp_path):
 def test_a_vector_env_loads_the_shell_the_helper_compiled(tmp_path):
     """The vectorised truck kernel calls the shell with the helper's argument types, so a vector
     env's first use loads it too (8 envs: the vectorised physics kernel)."""
-    run = _cold_run("SeatEnv/TruckSeat-v1", tmp_path, num_envs=8)
+    run = _cold_run("SeatEnv/TruckSeat-v2", tmp_path, num_envs=8)
     assert run["started"] == [True] and run["helper_exit"] == [0]
     assert (run["hits"], run["misses"]) == (1, 0)
 
@@ -238,7 +238,7 @@ def _count_run(cache_dir, **plan):
 @needs_two_cpus
 def test_sixteen_envs_in_one_process_start_one_helper(tmp_path):
     """RL Zoo's PPO layout: 16 gym.make envs in SB3's DummyVecEnv, made before any steps."""
-    run = _count_run(tmp_path, make=["SeatEnv/TruckSeat-v1"] * 16, dummy_vec=True)
+    run = _count_run(tmp_path, make=["SeatEnv/TruckSeat-v2"] * 16, dummy_vec=True)
     assert run["launched"] == ["truck"] and run["helper_exit"] == [0]
     assert run["shell"] == [1, 0]  # loaded from the helper's cache entry, not compiled here
 
@@ -248,7 +248,7 @@ def test_one_helper_per_model_two_tasks_of_one_model_share_it(tmp_path):
     """Envs of two truck tasks and of the seat-only task, all made before any steps: one helper
     for the truck model (the two truck tasks' shells are one specialisation), one for seat_only
     (its own specialisation), and both shells are loaded from the cache, none compiled here."""
-    ids = ["SeatEnv/TruckSeat-v1", "SeatEnv/TruckSeatRoad-v0", "SeatEnv/PaperSeat-v1"] * 3
+    ids = ["SeatEnv/TruckSeat-v2", "SeatEnv/TruckSeatRoad-v2", "SeatEnv/PaperSeat-v2"] * 3
     run = _count_run(tmp_path, make=ids)
     assert sorted(run["launched"]) == ["seat_only", "truck"] and run["helper_exit"] == [0, 0]
     assert run["shell"] == [2, 0]
@@ -258,7 +258,7 @@ def test_one_helper_per_model_two_tasks_of_one_model_share_it(tmp_path):
 def test_a_process_forked_after_a_helper_started_starts_none_and_loads_its_work(tmp_path):
     """SB3's SubprocVecEnv with ``fork``, in a process that had made an env: the forked worker
     starts no helper of its own and loads the shell the parent's helper compiled."""
-    run = _count_run(tmp_path, make=["SeatEnv/TruckSeat-v1"], fork=["SeatEnv/TruckSeat-v1"] * 2)
+    run = _count_run(tmp_path, make=["SeatEnv/TruckSeat-v2"], fork=["SeatEnv/TruckSeat-v2"] * 2)
     assert run["launched"] == ["truck"] and run["helper_exit"] == [0]
     assert run["forked"] == {"launched": [], "shell": [1, 0], "exitcode": 0}
 

@@ -112,7 +112,7 @@ def test_vector_env_copy_steps_like_the_original(env_id, how, at):
 
 def test_copy_of_a_wrapper_shares_the_env_and_deepcopy_does_not():
     """What the docs say about ``copy.copy`` through Gymnasium's wrappers."""
-    env = gym.make("SeatEnv/TruckSeat-v1")
+    env = gym.make("SeatEnv/TruckSeat-v2")
     assert copy.copy(env).unwrapped is env.unwrapped
     assert copy.copy(env.unwrapped) is not env.unwrapped
     assert copy.deepcopy(env).unwrapped.sim.W is not env.unwrapped.sim.W
@@ -120,7 +120,7 @@ def test_copy_of_a_wrapper_shares_the_env_and_deepcopy_does_not():
 
 def test_random_task_pickled_copy_keeps_its_noise_stream():
     """The reported case: a pickled TruckSeatRandom env past its 64-row noise chunk."""
-    env = gym.make("SeatEnv/TruckSeatRandom-v1")
+    env = gym.make("SeatEnv/TruckSeatRandom-v2")
     env.reset(seed=2)
     acts = actions(400)
     for a in acts[:10]:
@@ -133,7 +133,7 @@ def test_random_task_pickled_copy_keeps_its_noise_stream():
 
 
 def test_copies_are_independent_of_later_resets_of_the_original():
-    env = gym.make_vec("SeatEnv/TruckSeatRoad-v0", num_envs=2, **short_kwargs("TruckSeatRoad"))
+    env = gym.make_vec("SeatEnv/TruckSeatRoad-v2", num_envs=2, **short_kwargs("TruckSeatRoad"))
     env.reset(seed=1)
     clone = copy.deepcopy(env)
     profile = clone.sim.excitation.profile(0)[1]
@@ -150,7 +150,7 @@ _SUBPROC = textwrap.dedent("""
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     if __name__ == "__main__":
-        env = gym.make("SeatEnv/TruckSeatRandom-v1", episode_duration=0.06)
+        env = gym.make("SeatEnv/TruckSeatRandom-v2", episode_duration=0.06)
         env.reset(seed=4)
         for _ in range(10):
             env.step(np.zeros(1, np.float32))

@@ -113,7 +113,7 @@ def test_seed_reproduces_episode(env_id):
 
 
 def test_different_seeds_differ_random():
-    env = gym.make("SeatEnv/TruckSeatRandom-v1", episode_duration=SHORT)
+    env = gym.make("SeatEnv/TruckSeatRandom-v2", episode_duration=SHORT)
     obs1, info1 = env.reset(seed=1)
     obs2, info2 = env.reset(seed=2)
     assert info1["true_params"]["seat"]["mass"] != info2["true_params"]["seat"]["mass"]
@@ -124,7 +124,7 @@ def test_different_seeds_differ_random():
 
 
 def test_different_seeds_differ_road():
-    env = gym.make("SeatEnv/TruckSeatRoad-v0", episode_duration=SHORT)
+    env = gym.make("SeatEnv/TruckSeatRoad-v2", episode_duration=SHORT)
     env.reset(seed=1)
     road1 = excitation_samples(env)
     env.reset(seed=2)
@@ -135,11 +135,17 @@ def test_different_seeds_differ_road():
     assert np.abs(excitation_samples(env) - road2).max() > 1e-5
 
 
-def test_deterministic_tasks_ignore_seed():
-    env = gym.make("SeatEnv/TruckSeat-v1", episode_duration=SHORT)
-    a = rollout(env, 1, actions(10))
-    b = rollout(env, 2, actions(10))
+def test_deterministic_tasks_ignore_seed_unless_they_draw_phases():
+    """Without ``random_phase`` (every id before -v2) a task with no random input ignores its seed;
+    a -v2 episode is a new draw for every seed."""
+    fixed = gym.make("SeatEnv/TruckSeat-v2", episode_duration=SHORT, random_phase=False)
+    a = rollout(fixed, 1, actions(10))
+    b = rollout(fixed, 2, actions(10))
     assert all(np.array_equal(x[0], y[0]) for x, y in zip(a, b))
+    drawn = gym.make("SeatEnv/TruckSeat-v2", episode_duration=SHORT)
+    a = rollout(drawn, 1, actions(10))
+    b = rollout(drawn, 2, actions(10))
+    assert not np.array_equal(a[-1][0], b[-1][0])
 
 
 # ---------------------------------------------------------------------------- stream independence
@@ -164,7 +170,7 @@ def test_randomize_does_not_change_road(task):
 
 
 def test_randomize_does_not_change_noise():
-    envs = {flag: gym.make("SeatEnv/TruckSeatRoad-v0", episode_duration=SHORT, randomize=flag,
+    envs = {flag: gym.make("SeatEnv/TruckSeatRoad-v2", episode_duration=SHORT, randomize=flag,
                            sensor_noise=True) for flag in (False, True)}
     sims = {}
     for flag, env in envs.items():
@@ -211,7 +217,7 @@ def test_vector_equals_singles(env_id, n, **task_kwargs):
 
 
 @pytest.mark.slow  # compiles the vectorised kernel with the literal sweep's path (about a minute)
-@pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeat-v1", "SeatEnv/TruckSeatRandom-v1"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeat-v2", "SeatEnv/TruckSeatRandom-v2"])
 def test_vector_equals_singles_under_the_literal_sweep(env_id):
     from seat_env.envs._shell import STEP_KERNELS
 
@@ -221,7 +227,7 @@ def test_vector_equals_singles_under_the_literal_sweep(env_id):
 
 
 def test_vector_seed_list():
-    venv = gym.make_vec("SeatEnv/TruckSeatRoad-v0", num_envs=3, episode_duration=SHORT)
+    venv = gym.make_vec("SeatEnv/TruckSeatRoad-v2", num_envs=3, episode_duration=SHORT)
     o1, _ = venv.reset(seed=[10, 11, 12])
     r1 = venv.sim.excitation.sample(np.full(3, 0.03))[0]
     o2, _ = venv.reset(seed=10)
@@ -234,7 +240,8 @@ def test_vector_seed_list():
 # ---------------------------------------------------------------------------- autoreset
 def test_autoreset_next_step():
     steps = 10
-    venv = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=3, episode_duration=steps * 1e-3)
+    # without random_phase the fresh episode repeats the first: what the autoreset's order shows
+    venv = gym.make_vec("SeatEnv/TruckSeat-v2", num_envs=3, episode_duration=steps * 1e-3, random_phase=False)
     obs0, _ = venv.reset(seed=0)
     a = np.full((3, 1), 0.2, np.float32)
     first = venv.step(a)
@@ -253,9 +260,9 @@ def test_autoreset_next_step():
 
 def test_autoreset_same_step():
     steps = 10
-    kw = dict(num_envs=2, episode_duration=steps * 1e-3)
-    nxt = gym.make_vec("SeatEnv/TruckSeat-v1", **kw)
-    same = gym.make_vec("SeatEnv/TruckSeat-v1", autoreset_mode="same_step", **kw)
+    kw = dict(num_envs=2, episode_duration=steps * 1e-3, random_phase=False)  # a fresh episode repeats the first
+    nxt = gym.make_vec("SeatEnv/TruckSeat-v2", **kw)
+    same = gym.make_vec("SeatEnv/TruckSeat-v2", autoreset_mode="same_step", **kw)
     assert same.metadata["autoreset_mode"] == gym.vector.AutoresetMode.SAME_STEP
     obs0, _ = same.reset(seed=0)
     nxt.reset(seed=0)
@@ -274,7 +281,7 @@ def test_autoreset_same_step():
     again = same.step(a)
     assert np.array_equal(again[0], first[0]) and np.array_equal(again[1], first[1])
     with pytest.raises(ValueError, match="autoreset_mode"):
-        gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=2, autoreset_mode="disabled")
+        gym.make_vec("SeatEnv/TruckSeat-v2", num_envs=2, autoreset_mode="disabled")
 
 
 # ---------------------------------------------------------------------------- SB3
@@ -284,7 +291,9 @@ def test_sb3_adapter_truncation_and_vecmonitor():
     from seat_env.envs.sb3 import make_sb3_vec_env
 
     steps = 10
-    venv = VecMonitor(make_sb3_vec_env("TruckSeat", num_envs=3, seed=0, episode_duration=steps * 1e-3))
+    # without random_phase the new episode repeats the first (the last assert)
+    venv = VecMonitor(make_sb3_vec_env("TruckSeat", num_envs=3, seed=0, episode_duration=steps * 1e-3,
+                                       random_phase=False))
     obs0 = venv.reset()
     assert obs0.shape == (3,) + venv.observation_space.shape
     a = np.full((3, 1), 0.1, np.float32)
@@ -294,12 +303,12 @@ def test_sb3_adapter_truncation_and_vecmonitor():
         assert rew.dtype == np.float32 and done.dtype == bool
         total += rew
         assert done.all() == (k == steps - 1)
-    for info in infos:
+    for i, info in enumerate(infos):
         assert info["TimeLimit.truncated"] is True
         assert info["terminal_observation"].shape == obs0.shape[1:]
-        assert not np.array_equal(info["terminal_observation"], obs0[0])
+        assert not np.array_equal(info["terminal_observation"], obs0[i])
         assert info["episode"]["l"] == steps
-        assert info["episode"]["r"] == pytest.approx(total[0], rel=1e-5)
+        assert info["episode"]["r"] == pytest.approx(total[i], rel=1e-5)
         assert set(METRIC_KEYS) <= set(info["episode_metrics"])
     assert np.array_equal(obs, obs0)  # the new episode's first observation
 
@@ -322,7 +331,7 @@ def test_sb3_adapter_termination_is_not_truncation():
 def test_sb3_make_vec_env():
     from stable_baselines3.common.env_util import make_vec_env
 
-    venv = make_vec_env("SeatEnv/TruckSeat-v1", n_envs=2, env_kwargs=dict(episode_duration=0.005))
+    venv = make_vec_env("SeatEnv/TruckSeat-v2", n_envs=2, env_kwargs=dict(episode_duration=0.005))
     obs = venv.reset()
     assert obs.shape == (2, 12)
     for _ in range(6):
@@ -383,7 +392,7 @@ def test_paper_seat_does_not_terminate_on_end_stop():
 
 
 # ---------------------------------------------------------------------------- bad input
-@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeatRandom-v1"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v2", "SeatEnv/TruckSeatRandom-v2"])
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_nonfinite_action_raises_and_keeps_state(env_id, bad):
     ref, env = gym.make(env_id), gym.make(env_id)
@@ -399,19 +408,19 @@ def test_nonfinite_action_raises_and_keeps_state(env_id, bad):
 
 
 def test_wrong_action_shape_raises():
-    env = gym.make("SeatEnv/TruckSeat-v1").unwrapped
+    env = gym.make("SeatEnv/TruckSeat-v2").unwrapped
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"shape.*\(2,\)"):
         env.step(np.zeros(2, np.float32))
     with pytest.raises(ValueError, match=r"\(1, 3\)"):
         env.step(np.zeros((1, 3), np.float32))
-    venv = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=3)
+    venv = gym.make_vec("SeatEnv/TruckSeat-v2", num_envs=3)
     venv.reset(seed=0)
     with pytest.raises(ValueError, match=r"\(3, 1\)"):
         venv.step(np.zeros((2, 1), np.float32))
 
 
-@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeat-v1"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v2", "SeatEnv/TruckSeat-v2"])
 @pytest.mark.parametrize("big,sat", [(5.0, 1.0), (-1.5, -1.0)])
 def test_out_of_range_action_is_clipped(env_id, big, sat):
     ref, env = gym.make(env_id).unwrapped, gym.make(env_id).unwrapped
@@ -426,9 +435,9 @@ def test_out_of_range_action_is_clipped(env_id, big, sat):
 
 def test_unknown_kwarg_raises():
     with pytest.raises(TypeError, match="no_such_option"):
-        gym.make("SeatEnv/TruckSeat-v1", no_such_option=1)
+        gym.make("SeatEnv/TruckSeat-v2", no_such_option=1)
     with pytest.raises(TypeError, match="no_such_option"):
-        gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=2, no_such_option=1)
+        gym.make_vec("SeatEnv/TruckSeat-v2", num_envs=2, no_such_option=1)
 
 
 @pytest.mark.parametrize("kwargs,name", [
@@ -444,20 +453,20 @@ def test_unknown_kwarg_raises():
 ])
 def test_bad_option_value_raises(kwargs, name):
     with pytest.raises(ValueError, match=name):
-        gym.make("SeatEnv/TruckSeat-v1", **kwargs)
+        gym.make("SeatEnv/TruckSeat-v2", **kwargs)
 
 
 def test_bad_params_raise():
     with pytest.raises(ValueError, match="SeatParams.mass"):
-        gym.make("SeatEnv/TruckSeat-v1", params=ModelParams(seat=SeatParams(mass=-1)))
+        gym.make("SeatEnv/TruckSeat-v2", params=ModelParams(seat=SeatParams(mass=-1)))
     with pytest.raises(ValueError, match="params"):
-        gym.make("SeatEnv/TruckSeat-v1", params={"seat": {"mass": 70}})
+        gym.make("SeatEnv/TruckSeat-v2", params={"seat": {"mass": 70}})
     with pytest.raises(ValueError, match="render_mode"):
         seat_env.SeatEnv("TruckSeat", render_mode="human")
 
 
 def test_reset_options_rejected():
-    env = gym.make("SeatEnv/TruckSeat-v1").unwrapped
+    env = gym.make("SeatEnv/TruckSeat-v2").unwrapped
     with pytest.raises(ValueError, match="options"):
         env.reset(seed=0, options={"x": 1})
 
@@ -475,7 +484,7 @@ def test_step_info(env_id):
             assert math.isfinite(info[k]), k
         assert info["tracking_error"] == info["x_h"] - info["x_hd"]
         assert info["stroke"] == pytest.approx(info["x_h"] - info["x_s"], abs=1e-12)
-        if env_id == "SeatEnv/PaperSeat-v1":
+        if env_id == "SeatEnv/PaperSeat-v2":
             assert info["spool_position"] == 0.0 and info["load_pressure"] == 0.0
         if env_id in SWEEP_IDS:
             assert 0.1 <= info["excitation_freq_hz"] <= 10.0
@@ -500,7 +509,7 @@ def test_sweep_frequency_over_episode(env_id):
 
 
 def test_nominal_params_hide_true_params():
-    env = gym.make("SeatEnv/TruckSeatRandom-v1")
+    env = gym.make("SeatEnv/TruckSeatRandom-v2")
     _, info = env.reset(seed=8)
     true, nominal = info["true_params"], info["nominal_params"]
     base = ModelParams().as_dict()
@@ -527,11 +536,11 @@ def test_nominal_params_hide_true_params():
 
 
 def test_seat_mass_kwarg_changes_truth_not_nominal():
-    env = gym.make("SeatEnv/TruckSeat-v1", seat_mass=95.0, episode_duration=SHORT)
+    env = gym.make("SeatEnv/TruckSeat-v2", seat_mass=95.0, episode_duration=SHORT)
     _, info = env.reset(seed=0)
     assert info["true_params"]["seat"]["mass"] == 95.0
     assert 95.0 not in info["nominal_params"]["seat"].values()
-    ref = gym.make("SeatEnv/TruckSeat-v1", episode_duration=SHORT)
+    ref = gym.make("SeatEnv/TruckSeat-v2", episode_duration=SHORT)
     ref.reset(seed=0)
     a = np.array([0.5], np.float32)
     for _ in range(20):
@@ -565,13 +574,13 @@ def test_observation_table_function():
         rows = observation_table(make_config(task))
         assert [r["name"] for r in rows][:3] == ["x_h", "xdot_h", "x_hd"]
         assert rows[-1]["name"] == "prev_action"
-    env = gym.make("SeatEnv/TruckSeat-v1").unwrapped
+    env = gym.make("SeatEnv/TruckSeat-v2").unwrapped
     obs, info = env.reset(seed=0)
     assert info["nominal_params"]["observation_names"] == env.observation_names
 
 
 def test_observation_is_scaled_measurement():
-    env = gym.make("SeatEnv/TruckSeat-v1", episode_duration=SHORT)
+    env = gym.make("SeatEnv/TruckSeat-v2", episode_duration=SHORT)
     env.reset(seed=0)
     names = env.unwrapped.observation_names
     scales = {r["name"]: r["scale"] for r in env.unwrapped.observation_table}
@@ -584,7 +593,7 @@ def test_observation_is_scaled_measurement():
 
 
 def test_action_delay():
-    env = gym.make("SeatEnv/TruckSeat-v1", action_delay=1, episode_duration=SHORT)
+    env = gym.make("SeatEnv/TruckSeat-v2", action_delay=1, episode_duration=SHORT)
     env.reset(seed=0)
     _, _, _, _, i1 = env.step(np.array([0.5], np.float32))
     _, _, _, _, i2 = env.step(np.array([0.0], np.float32))
@@ -593,7 +602,7 @@ def test_action_delay():
 
 
 # ---------------------------------------------------------------------------- render
-@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeatBump-v1"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v2", "SeatEnv/TruckSeatBump-v2"])
 def test_render_frame(env_id, tmp_path):
     env = gym.make(env_id, render_mode="rgb_array", episode_duration=0.3)
     env.reset(seed=0)
@@ -614,7 +623,7 @@ def test_render_frame(env_id, tmp_path):
 def test_render_saves_png(tmp_path):
     import matplotlib.image as mpimg
 
-    env = gym.make("SeatEnv/TruckSeat-v1", render_mode="rgb_array", episode_duration=0.2)
+    env = gym.make("SeatEnv/TruckSeat-v2", render_mode="rgb_array", episode_duration=0.2)
     env.reset(seed=0)
     for _ in range(150):
         env.step(np.array([0.2], np.float32))
@@ -627,9 +636,9 @@ def test_render_saves_png(tmp_path):
 def test_staggered_autoreset_keeps_other_envs_noise_streams():
     """One env ends early (end stop) and resets; the others' noisy observations are untouched."""
     n, steps, seed = 3, 220, 7
-    venv = gym.make_vec("SeatEnv/TruckSeatRandom-v1", num_envs=n, episode_duration=0.5)
+    venv = gym.make_vec("SeatEnv/TruckSeatRandom-v2", num_envs=n, episode_duration=0.5)
     obs, _ = venv.reset(seed=seed)
-    singles = [gym.make("SeatEnv/TruckSeatRandom-v1", episode_duration=0.5) for _ in range(n)]
+    singles = [gym.make("SeatEnv/TruckSeatRandom-v2", episode_duration=0.5) for _ in range(n)]
     s_obs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
     for i in range(n):
         np.testing.assert_array_equal(obs[i], s_obs[i])
@@ -647,7 +656,7 @@ def test_staggered_autoreset_keeps_other_envs_noise_streams():
 
 
 def test_next_step_reset_info_describes_the_new_episode():
-    venv = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=2, episode_duration=0.01)
+    venv = gym.make_vec("SeatEnv/TruckSeat-v2", num_envs=2, episode_duration=0.01)
     venv.reset(seed=0)
     for _ in range(10):
         _, _, _, trunc, _ = venv.step(np.zeros((2, 1), dtype=np.float32))

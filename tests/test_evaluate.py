@@ -31,14 +31,14 @@ def _lines(path):
 
 def test_cli_evaluate_writes_json_lines(tmp_path, capsys):
     out = tmp_path / "ev.jsonl"
-    rc = main(["evaluate", "--env", "SeatEnv/TruckSeat-v1", "--policy", "smc_qft", "--episodes", "2", "--seed",
+    rc = main(["evaluate", "--env", "SeatEnv/TruckSeat-v2", "--policy", "smc_qft", "--episodes", "2", "--seed",
                "10000", "--out", str(out), "--set", "episode_duration=0.3", "--set", "t_reach=0.1",
                "--set", "seat_mass=100", "--no-progress"])
     assert rc == 0
     lines = _lines(out)
     assert len(lines) == 2
     for i, rec in enumerate(lines):
-        assert rec["env_id"] == "SeatEnv/TruckSeat-v1"
+        assert rec["env_id"] == "SeatEnv/TruckSeat-v2"
         assert rec["env_kwargs"] == {"episode_duration": 0.3, "t_reach": 0.1, "seat_mass": 100}
         assert rec["policy"] == "smc_qft"
         assert rec["seed"] == 10000 + i and rec["episode"] == i
@@ -48,14 +48,14 @@ def test_cli_evaluate_writes_json_lines(tmp_path, capsys):
             assert isinstance(rec["metrics"][k], float) and math.isfinite(rec["metrics"][k]), k
         assert rec["metrics"]["compute_mean_us"] > 0
     printed = capsys.readouterr().out
-    assert "tracking_rms" in printed and "SeatEnv/TruckSeat-v1" in printed
+    assert "tracking_rms" in printed and "SeatEnv/TruckSeat-v2" in printed
 
 
 def test_vector_episode_equals_single_env_with_its_seed():
     kwargs = dict(SHORT)
-    recs = evaluate("SeatEnv/TruckSeatRandom-v1", "smc_qft", episodes=2, seed=10_000, env_kwargs=kwargs,
+    recs = evaluate("SeatEnv/TruckSeatRandom-v2", "smc_qft", episodes=2, seed=10_000, env_kwargs=kwargs,
                     progress=False)
-    env = gym.make("SeatEnv/TruckSeatRandom-v1", **kwargs)
+    env = gym.make("SeatEnv/TruckSeatRandom-v2", **kwargs)
     policy = baselines.make("smc_qft", env)
     obs, info = env.reset(seed=10_001)
     policy.reset(info["nominal_params"], 1)
@@ -95,7 +95,7 @@ def test_interrupted_evaluate_keeps_finished_chunks(tmp_path):
     out = tmp_path / "ev.jsonl"
     n_steps = 300
     with pytest.raises(KeyboardInterrupt):
-        evaluate("SeatEnv/PaperSeat-v1", _InterruptAfter(n_steps + 10), episodes=6, seed=10_000, env_kwargs=SHORT,
+        evaluate("SeatEnv/PaperSeat-v2", _InterruptAfter(n_steps + 10), episodes=6, seed=10_000, env_kwargs=SHORT,
                  out=out, num_envs=2, progress=False)
     lines = _lines(out)
     assert [r["episode"] for r in lines] == [0, 1]
@@ -105,8 +105,8 @@ def test_interrupted_evaluate_keeps_finished_chunks(tmp_path):
 
 
 def test_chunks_seed_like_one_batch():
-    one = evaluate("SeatEnv/TruckSeatRandom-v1", "passive", episodes=3, seed=10_000, env_kwargs=SHORT, progress=False)
-    chunked = evaluate("SeatEnv/TruckSeatRandom-v1", "passive", episodes=3, seed=10_000, env_kwargs=SHORT,
+    one = evaluate("SeatEnv/TruckSeatRandom-v2", "passive", episodes=3, seed=10_000, env_kwargs=SHORT, progress=False)
+    chunked = evaluate("SeatEnv/TruckSeatRandom-v2", "passive", episodes=3, seed=10_000, env_kwargs=SHORT,
                        num_envs=2, progress=False)
     for a, b in zip(one, chunked):
         assert a["seed"] == b["seed"]
@@ -114,7 +114,7 @@ def test_chunks_seed_like_one_batch():
 
 
 def test_record_trace():
-    recs = evaluate("SeatEnv/TruckSeat-v1", "smc_qft", episodes=2, seed=10_000, env_kwargs=SHORT, progress=False,
+    recs = evaluate("SeatEnv/TruckSeat-v2", "smc_qft", episodes=2, seed=10_000, env_kwargs=SHORT, progress=False,
                     record_trace=True)
     tr = recs[0]["trace"]
     for k in ("t", "x_h", "x_hd", "tracking_error", "actuator_force", "seat_accel", "x_s", "excitation_freq_hz"):
@@ -169,7 +169,7 @@ def test_cli_compare_end_to_end(tmp_path, capsys):
 
 
 def test_compare_markdown_ratio_and_ci():
-    recs = [{"env_id": "SeatEnv/TruckSeat-v1", "env_kwargs": {"seat_mass": 70}, "policy": p,
+    recs = [{"env_id": "SeatEnv/TruckSeat-v2", "env_kwargs": {"seat_mass": 70}, "policy": p,
              "metrics": {"tracking_rms": v, "vdv": None}}
             for p, vals in (("smc_qft", [1.0, 2.0, 3.0]), ("smc", [4.0, 5.0, 6.0])) for v in vals]
     rows = cmp.summarize_records(recs, ("tracking_rms", "vdv"))
@@ -189,9 +189,9 @@ def test_compare_prints_no_floating_point_noise_as_an_interval():
     cell is so (a deterministic task's episodes) says so once and prints no ±."""
     noise = [1e-19 * k for k in range(3)]
     recs = [{"env_id": env_id, "env_kwargs": {"seat_mass": 70}, "policy": p, "metrics": {"tracking_rms": v + d}}
-            for env_id, vals in (("SeatEnv/PaperSeat-v1", {"smc_qft": 4.13e-05, "smc": 2.58e-05}),
-                                 ("SeatEnv/TruckSeat-v1", {"smc_qft": 318.0, "smc": 2.0}))
-            for p, v in vals.items() for d in (noise if env_id.endswith("PaperSeat-v1") or p == "smc_qft"
+            for env_id, vals in (("SeatEnv/PaperSeat-v2", {"smc_qft": 4.13e-05, "smc": 2.58e-05}),
+                                 ("SeatEnv/TruckSeat-v2", {"smc_qft": 318.0, "smc": 2.0}))
+            for p, v in vals.items() for d in (noise if env_id.endswith("PaperSeat-v2") or p == "smc_qft"
                                                else [0.0, 1.0, 2.0])]
     md = cmp.markdown_tables(cmp.summarize_records(recs, ("tracking_rms",)))
     paper, truck = md.split("### ")[1:3]
@@ -235,13 +235,13 @@ def test_list_prints_tasks_policies_metrics(capsys):
 
 
 def test_unknown_policy_is_a_clear_error(capsys):
-    rc = main(["evaluate", "--env", "SeatEnv/TruckSeat-v1", "--policy", "no_such_policy", "--episodes", "1",
+    rc = main(["evaluate", "--env", "SeatEnv/TruckSeat-v2", "--policy", "no_such_policy", "--episodes", "1",
                "--no-progress"])
     assert rc != 0
     err = capsys.readouterr().err
     assert "no_such_policy" in err and "smc_qft" in err
     with pytest.raises(ValueError, match="no_such_policy"):
-        evaluate("SeatEnv/TruckSeat-v1", "no_such_policy", 1, 10_000, progress=False)
+        evaluate("SeatEnv/TruckSeat-v2", "no_such_policy", 1, 10_000, progress=False)
     with pytest.raises(ValueError, match="no_such_policy"):
         cmp.run_compare(None, policies=["no_such_policy"], tasks=["PaperSeat"])
 
@@ -271,12 +271,12 @@ def test_forwarding_subcommands(capsys):
 
 def test_sb3_model_file(tmp_path):
     sb3 = pytest.importorskip("stable_baselines3")
-    env = gym.make("SeatEnv/PaperSeat-v1", **SHORT)
+    env = gym.make("SeatEnv/PaperSeat-v2", **SHORT)
     model = sb3.PPO("MlpPolicy", env, n_steps=64, batch_size=32, seed=0, device="cpu")
     path = tmp_path / "agent.zip"
     model.save(path)
     for spec in (f"sb3:{path}", str(path)):
-        recs = evaluate("SeatEnv/PaperSeat-v1", spec, episodes=2, seed=10_000, env_kwargs=SHORT, progress=False)
+        recs = evaluate("SeatEnv/PaperSeat-v2", spec, episodes=2, seed=10_000, env_kwargs=SHORT, progress=False)
         assert recs[0]["policy"] == spec
         assert math.isfinite(recs[0]["metrics"]["tracking_rms"])
     from train.loading import sb3_algo_of
@@ -291,5 +291,5 @@ def test_sb3_model_file(tmp_path):
                                                      "residual": {"baseline": "smc_qft", "scale": 0.1}}))
     pol = resolve_policy(str(path))
     assert type(pol).__name__ == "LearnedPolicy" and pol.decimation == 2
-    recs = evaluate("SeatEnv/PaperSeat-v1", str(path), episodes=2, seed=10_000, env_kwargs=SHORT, progress=False)
+    recs = evaluate("SeatEnv/PaperSeat-v2", str(path), episodes=2, seed=10_000, env_kwargs=SHORT, progress=False)
     assert math.isfinite(recs[0]["metrics"]["tracking_rms"])

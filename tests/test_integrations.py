@@ -32,7 +32,7 @@ def test_parse_env_id_every_id_form():
         forms = (f"SeatEnv/{task}-v0", f"seat_env:SeatEnv/{task}-v0")
         assert {parse_env_id(f) for f in forms} == {(f"SeatEnv/{task}-v0", task)}
         assert parse_env_id(task)[1] == task
-    for bad in ("SeatEnv/TruckSeat-v9", "seat_env:TruckSeatX", "other:SeatEnv/TruckSeat-v1", ""):
+    for bad in ("SeatEnv/TruckSeat-v9", "seat_env:TruckSeatX", "other:SeatEnv/TruckSeat-v2", ""):
         with pytest.raises(ValueError, match="unknown env"):
             parse_env_id(bad)
 
@@ -40,8 +40,8 @@ def test_parse_env_id_every_id_form():
 def test_module_qualified_id_in_a_fresh_process():
     """Without ``import seat_env`` only the ``seat_env:`` id resolves (what a subprocess worker sees)."""
     code = ("import gymnasium as gym\n"
-            "try:\n    gym.make('SeatEnv/TruckSeat-v1')\nexcept gym.error.NamespaceNotFound:\n    print('plain: not found')\n"
-            "env = gym.make('seat_env:SeatEnv/TruckSeat-v1', episode_duration=0.002)\n"
+            "try:\n    gym.make('SeatEnv/TruckSeat-v2')\nexcept gym.error.NamespaceNotFound:\n    print('plain: not found')\n"
+            "env = gym.make('seat_env:SeatEnv/TruckSeat-v2', episode_duration=0.002)\n"
             "print(type(env.unwrapped).__name__, env.reset(seed=0)[0].shape)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=300)
     assert out.returncode == 0, out.stderr
@@ -67,11 +67,11 @@ def test_sb3_batched_adapter_recipe():
     from seat_env.envs.sb3 import make_sb3_vec_env
 
     firsts = [make_sb3_vec_env(name, num_envs=2, seed=0, **SHORT).reset()
-              for name in ("TruckSeat", "SeatEnv/TruckSeat-v1", "seat_env:SeatEnv/TruckSeat-v1")]
+              for name in ("TruckSeat", "SeatEnv/TruckSeat-v2", "seat_env:SeatEnv/TruckSeat-v2")]
     assert all(np.array_equal(f, firsts[0]) for f in firsts)
     with pytest.raises(ValueError, match="unknown env 'SeatEnv/TruckSeat-v9'"):
         make_sb3_vec_env("SeatEnv/TruckSeat-v9")
-    venv = VecMonitor(make_sb3_vec_env("seat_env:SeatEnv/TruckSeat-v1", num_envs=4, seed=0, **SHORT))
+    venv = VecMonitor(make_sb3_vec_env("seat_env:SeatEnv/TruckSeat-v2", num_envs=4, seed=0, **SHORT))
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0).learn(256)
     assert model.num_timesteps >= 256 and len(model.ep_info_buffer) > 0
 
@@ -82,7 +82,7 @@ def test_sb3_subprocess_workers_recipe():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = make_vec_env("seat_env:SeatEnv/TruckSeat-v1", n_envs=1, seed=0, env_kwargs=SHORT,
+    venv = make_vec_env("seat_env:SeatEnv/TruckSeat-v2", n_envs=1, seed=0, env_kwargs=SHORT,
                         vec_env_cls=SubprocVecEnv, vec_env_kwargs={"start_method": "spawn"})
     try:
         model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=0).learn(64)
@@ -101,16 +101,16 @@ def test_zoo_hyperparameter_files_are_the_configs():
         shipped = (ROOT / "train" / "zoo" / f"{algo}.yml").read_text(encoding="utf-8")
         assert shipped == zoo.zoo_yaml(algo), f"train/zoo/{algo}.yml is stale: run python -m train.zoo"
         entries = yaml.safe_load(shipped)
-        # every registered id, so the official versions (-v1) find theirs too: each version its task's
+        # every registered id, so the official versions (-v2) find theirs too: each version its task's
         assert set(entries) == set(seat_env.envs.REGISTERED_IDS)
         for env_id, entry in entries.items():
             assert entry == entries[env_id.rsplit("-v", 1)[0] + "-v0"], env_id
     with open(ROOT / "train" / "configs" / "ppo_truckseat.yaml", encoding="utf-8") as fh:
         cfg = yaml.safe_load(fh)
-    ppo = yaml.safe_load((ROOT / "train" / "zoo" / "ppo.yml").read_text())["SeatEnv/TruckSeatRoad-v0"]
+    ppo = yaml.safe_load((ROOT / "train" / "zoo" / "ppo.yml").read_text())["SeatEnv/TruckSeatRoad-v2"]
     assert ppo["n_envs"] == cfg["num_envs"] and ppo["gamma"] == cfg["algo_kwargs"]["gamma"]
     assert ppo["policy_kwargs"] == cfg["policy_kwargs"]
-    td3 = yaml.safe_load((ROOT / "train" / "zoo" / "td3.yml").read_text())["SeatEnv/TruckSeat-v1"]
+    td3 = yaml.safe_load((ROOT / "train" / "zoo" / "td3.yml").read_text())["SeatEnv/TruckSeat-v2"]
     assert td3["vec_env_wrapper"] == [{"train.residual.DecimationVecEnv": {"k": 5}}]
     assert (td3["noise_type"], td3["noise_std"]) == ("normal", 0.1)
 
@@ -123,7 +123,7 @@ def _run(args, cwd, timeout=540):
 @pytest.mark.integration
 def test_rl_zoo_trains_with_the_shipped_file(tmp_path):
     pytest.importorskip("rl_zoo3")
-    out = _run([sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "SeatEnv/TruckSeat-v1",
+    out = _run([sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "SeatEnv/TruckSeat-v2",
                 "--gym-packages", "seat_env", "-conf", str(ROOT / "train" / "zoo" / "ppo.yml"),
                 "-n", "512", "--env-kwargs", "episode_duration:0.1", "--eval-freq", "-1", "-f", str(tmp_path),
                 "--hyperparams", "n_envs:2", "n_steps:128", "batch_size:64", "n_epochs:1", "--seed", "0"],
@@ -131,7 +131,7 @@ def test_rl_zoo_trains_with_the_shipped_file(tmp_path):
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert f"Loading hyperparameters from: {ROOT / 'train' / 'zoo' / 'ppo.yml'}" in out.stdout
     assert "'gamma': 0.98" in out.stdout and "'log_std_init': -1.0" in out.stdout
-    assert list(tmp_path.glob("ppo/SeatEnv-TruckSeat-v1_1/SeatEnv-TruckSeat-v1.zip"))
+    assert list(tmp_path.glob("ppo/SeatEnv-TruckSeat-v2_1/SeatEnv-TruckSeat-v2.zip"))
 
 
 @pytest.mark.integration
@@ -143,7 +143,7 @@ def test_rllib_new_api_stack_on_the_native_vector_env():
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         config = (PPOConfig()
-                  .environment("seat_env:SeatEnv/TruckSeat-v1", env_config={"episode_duration": 0.1})
+                  .environment("seat_env:SeatEnv/TruckSeat-v2", env_config={"episode_duration": 0.1})
                   .env_runners(num_env_runners=0, num_envs_per_env_runner=8,
                                gym_env_vectorize_mode=gym.VectorizeMode.VECTOR_ENTRY_POINT)
                   .training(train_batch_size_per_learner=800, minibatch_size=200, num_epochs=1))
@@ -167,7 +167,7 @@ def test_ray_fan_out_of_evaluate():
 
     @ray.remote
     def one(seed: int) -> list[dict]:
-        return evaluate("seat_env:SeatEnv/TruckSeat-v1", "smc_qft", episodes=2, seed=seed, env_kwargs=SHORT,
+        return evaluate("seat_env:SeatEnv/TruckSeat-v2", "smc_qft", episodes=2, seed=seed, env_kwargs=SHORT,
                         progress=False)
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
@@ -176,7 +176,7 @@ def test_ray_fan_out_of_evaluate():
         fanned = [r for rows in ray.get([one.remote(s) for s in (10_000, 10_002)]) for r in rows]
     finally:
         ray.shutdown()
-    local = evaluate("seat_env:SeatEnv/TruckSeat-v1", "smc_qft", episodes=4, seed=10_000, env_kwargs=SHORT,
+    local = evaluate("seat_env:SeatEnv/TruckSeat-v2", "smc_qft", episodes=4, seed=10_000, env_kwargs=SHORT,
                      progress=False)
     assert [r["seed"] for r in fanned] == [r["seed"] for r in local]
     for a, b in zip(fanned, local):  # bit-identical: episode i depends only on its seed
@@ -200,7 +200,7 @@ def test_cleanrl_ppo_continuous_action(tmp_path):
     assert CLEANRL_CHANGE[0] in text, "CleanRL's script changed: re-check the recipe"
     patched = tmp_path / "ppo_continuous_action.py"
     patched.write_text(text.replace(*CLEANRL_CHANGE), encoding="utf-8")
-    out = _run([sys.executable, str(patched), "--env-id", "seat_env:SeatEnv/TruckSeat-v1", "--seed", "1",
+    out = _run([sys.executable, str(patched), "--env-id", "seat_env:SeatEnv/TruckSeat-v2", "--seed", "1",
                 "--total-timesteps", "2048", "--num-envs", "2", "--num-steps", "512", "--num-minibatches", "4",
                 "--update-epochs", "1", "--no-cuda"], cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-3000:]
@@ -215,7 +215,7 @@ def test_record_video_plays_in_real_time(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
     duration = 0.4  # s: 1 + 400 / 40 = 11 frames at 25 fps
-    env = RecordVideo(gym.make("seat_env:SeatEnv/TruckSeat-v1", render_mode="rgb_array_list",
+    env = RecordVideo(gym.make("seat_env:SeatEnv/TruckSeat-v2", render_mode="rgb_array_list",
                                episode_duration=duration), str(tmp_path), disable_logger=True)
     assert env.frames_per_sec == 25
     env.reset(seed=0)

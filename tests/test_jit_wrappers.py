@@ -100,7 +100,7 @@ def test_a_caller_of_compiled_only_helpers_is_cached_and_reloaded(tmp_path):
     assert run() == (expected, 1, 0)  # a fresh process loads it
 
 
-@pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeatRoad-v0", "SeatEnv/TruckSeatRandom-v1"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeat-v2", "SeatEnv/PaperSeat-v2", "SeatEnv/TruckSeatRoad-v2", "SeatEnv/TruckSeatRandom-v2"])
 def test_the_single_env_steps_through_its_one_specialisation_s_entry(env_id):
     """``step_one`` calls the compiled entry of the very specialisation the dispatcher would pick
     for the env's arrays (``_jit.entry_point``), and steps bit-identically to the dispatcher's
@@ -162,8 +162,8 @@ def test_kernel_nrt_false_is_for_python_entries_only():
 #: Single envs, then vector envs ("id:N") in the same process: N = 2 steps through the single
 #: env's kernel (by its dispatcher), N = 9 through the vectorised kernel, with NRT records, whose
 #: callees the single env's kernel shares.
-NRT_IDS = ["SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeatRoad-v0", "SeatEnv/TruckSeatBump-v1",
-           "SeatEnv/TruckSeat-v1:2", "SeatEnv/PaperSeat-v1:2", "SeatEnv/TruckSeat-v1:9"]
+NRT_IDS = ["SeatEnv/TruckSeat-v2", "SeatEnv/PaperSeat-v2", "SeatEnv/TruckSeatRoad-v2", "SeatEnv/TruckSeatBump-v2",
+           "SeatEnv/TruckSeat-v2:2", "SeatEnv/PaperSeat-v2:2", "SeatEnv/TruckSeat-v2:9"]
 
 
 def _check_nrt_counts(env: dict) -> None:

@@ -16,6 +16,9 @@ from scipy.integrate import solve_ivp
 import seat_env  # noqa: F401  (registers the environments)
 from seat_env.road import SprungMassSweep
 
+#: the literal sweep is a reproduction mode of the -v0/-v1 ids (a -v2 episode draw refuses it)
+pytestmark = pytest.mark.legacy_id
+
 
 def _literal_error(duration: float) -> float:
     env = gym.make("SeatEnv/PaperSeat-v1", excitation_kwargs={"mode": "literal"}, episode_duration=duration)

@@ -180,8 +180,8 @@ def test_making_an_env_does_not_import_scipy_signal():
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    code = ("import sys, gymnasium as gym, seat_env; gym.make('SeatEnv/TruckSeat-v1'); "
-            "gym.make('SeatEnv/PaperSeat-v1'); print('scipy.signal' in sys.modules)")
+    code = ("import sys, gymnasium as gym, seat_env; gym.make('SeatEnv/TruckSeat-v2'); "
+            "gym.make('SeatEnv/PaperSeat-v2'); print('scipy.signal' in sys.modules)")
     env = {**os.environ, "PYTHONPATH": str(root) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     out = subprocess.run([sys.executable, "-W", "ignore", "-c", code], cwd=root, env=env, capture_output=True,
                          text=True, timeout=300)

@@ -10,8 +10,8 @@ import seat_env  # noqa: F401  (registers the ids)
 
 
 def test_seat_mass_is_honoured_under_randomize_and_the_rest_still_drawn():
-    plain = gym.make("SeatEnv/TruckSeatRandom-v1")
-    fixed = gym.make("SeatEnv/TruckSeatRandom-v1", seat_mass=95.0)
+    plain = gym.make("SeatEnv/TruckSeatRandom-v2")
+    fixed = gym.make("SeatEnv/TruckSeatRandom-v2", seat_mass=95.0)
     for seed in (0, 1, 2):
         want = plain.reset(seed=seed)[1]["true_params"]
         got = fixed.reset(seed=seed)[1]["true_params"]
@@ -38,10 +38,10 @@ def _eq34_accel(seat, x_h, xdot_h, x_s, xdot_s, nonlinear):
 
 @pytest.mark.parametrize("law", ["linear", "nonlinear"])
 def test_paper_seat_reset_info_reports_the_models_acceleration(law):
-    env = gym.make("SeatEnv/PaperSeat-v1", seat_force_law=law)
+    env = gym.make("SeatEnv/PaperSeat-v2", seat_force_law=law)
     obs, info = env.reset(seed=0)
     sim = env.unwrapped.sim
-    x_s, xdot_s = (float(v[0, 0]) for v in sim.excitation.sample(np.zeros(1)))
+    x_s, xdot_s = (float(v[0, 0]) for v in sim.excitation.sample(sim.excitation_shift))  # its start, t = 0
     x_h, xdot_h = env.unwrapped.config.initial_state
     seat = sim.true_params[0].seat
     want = _eq34_accel(seat, x_h, xdot_h, x_s, xdot_s, law == "nonlinear")
@@ -52,14 +52,14 @@ def test_paper_seat_reset_info_reports_the_models_acceleration(law):
 
 @pytest.mark.parametrize("law", ["linear", "nonlinear"])
 def test_vector_reset_seat_accel_matches_the_model(law):
-    env = gym.make_vec("SeatEnv/PaperSeat-v1", num_envs=2, seat_force_law=law, episode_duration=0.002)
+    env = gym.make_vec("SeatEnv/PaperSeat-v2", num_envs=2, seat_force_law=law, episode_duration=0.002)
     env.reset(seed=0)
     a = np.zeros((2, 1), np.float32)
     env.step(a)
     env.step(a)  # the episodes end here
     info = env.step(a)[4]  # NEXT_STEP autoreset: the reset info
     seat = env.sim.true_params[0].seat
-    x_s, xdot_s = (float(v[0, 0]) for v in env.sim.excitation.sample(np.zeros(1)))
+    x_s, xdot_s = env.sim.excitation.sample(env.sim.excitation_shift)  # each env's start (t = 0), its own draw
     x_h, xdot_h = env.config.initial_state
-    want = _eq34_accel(seat, x_h, xdot_h, x_s, xdot_s, law == "nonlinear")
+    want = [_eq34_accel(seat, x_h, xdot_h, x_s[0, i], xdot_s[0, i], law == "nonlinear") for i in range(2)]
     np.testing.assert_allclose(info["seat_accel"], want, rtol=1e-12)

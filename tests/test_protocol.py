@@ -11,6 +11,9 @@ import seat_env  # noqa: F401  (registers the ids)
 from seat_env.envs import make_config
 from train import protocol as P
 
+#: the -v1 rewards and their rank check are the point of several tests here
+pytestmark = pytest.mark.legacy_id
+
 
 # --------------------------------------------------------------------------- score
 def _rec(mass, policy="p", terminated=False, ret=1.0, **metrics):
@@ -256,7 +259,7 @@ def test_force_chattering_versions_resolve_and_bad_signal_is_refused():
         w = env.unwrapped.config.reward_weights
         assert (w.form, w.chattering_signal) == ("log", "force")
         assert env.unwrapped.sim._chatter_state.shape[0] == 4  # two second-order sections of the 4th-order filter
-        assert P.task_id(task) == f"SeatEnv/{task}-v1"
+        assert P.task_id(task, 1) == f"SeatEnv/{task}-v1"
         env.close()
     assert make_config("TruckSeatRandom").reward_weights.chattering_signal == "action"  # -v0 unchanged
     with pytest.raises(ValueError, match="chattering_signal"):

@@ -38,7 +38,7 @@ def run(env, steps: int, every: int) -> list[np.ndarray]:
     return frames
 
 
-@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeatRandom-v1"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v2", "SeatEnv/TruckSeatRandom-v2"])
 def test_frame_after_many_equals_fresh_frame(env_id):
     env = gym.make(env_id, render_mode="rgb_array", terminate_on_end_stop=False)
     env.reset(seed=3)
@@ -62,7 +62,7 @@ def test_frame_after_many_equals_fresh_frame(env_id):
 
 
 def test_different_states_give_different_frames():
-    env = gym.make("SeatEnv/TruckSeat-v1", render_mode="rgb_array")
+    env = gym.make("SeatEnv/TruckSeat-v2", render_mode="rgb_array")
     env.reset(seed=0)
     a = run(env, 120, 120)[-1]
     b = run(env, 120, 120)[-1]
@@ -73,7 +73,7 @@ def test_different_states_give_different_frames():
 
 
 def test_figure_is_built_once_per_env():
-    env = gym.make("SeatEnv/TruckSeat-v1", render_mode="rgb_array")
+    env = gym.make("SeatEnv/TruckSeat-v2", render_mode="rgb_array")
     env.reset(seed=0)
     env.render()
     renderer = env.unwrapped._renderer
@@ -84,7 +84,7 @@ def test_figure_is_built_once_per_env():
     env.render()
     assert env.unwrapped._renderer is renderer and renderer._canvas.figure is fig
     assert sum(len(ax.get_children()) for ax in fig.axes) == n_artists
-    other = gym.make("SeatEnv/TruckSeat-v1", render_mode="rgb_array")
+    other = gym.make("SeatEnv/TruckSeat-v2", render_mode="rgb_array")
     other.reset(seed=0)
     other.render()
     assert other.unwrapped._renderer is not renderer  # one figure per env
@@ -96,7 +96,7 @@ def test_figure_is_built_once_per_env():
                                     lambda e: cloudpickle.loads(cloudpickle.dumps(e))],
                          ids=["copy", "deepcopy", "pickle", "cloudpickle"])
 def test_copies_of_a_rendering_env_draw_their_own_frames(copier):
-    env = gym.make("SeatEnv/TruckSeat-v1", render_mode="rgb_array").unwrapped
+    env = gym.make("SeatEnv/TruckSeat-v2", render_mode="rgb_array").unwrapped
     env.reset(seed=0)
     run(env, 50, 50)
     clone = copier(env)

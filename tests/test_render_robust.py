@@ -18,8 +18,8 @@ def _frame_ok(frame):
 
 def test_terminal_step_of_a_large_fast_bump_renders():
     """A 1 m bump at 30 m/s throws the truck far out (a non-physical end): the frame still draws."""
-    env = gym.make("SeatEnv/TruckSeatBump-v1", render_mode="rgb_array", terminate_on_end_stop=False,
-                   excitation_kwargs={"height": 1.0, "speed": 30.0})
+    env = gym.make("SeatEnv/TruckSeatBump-v2", render_mode="rgb_array", terminate_on_end_stop=False,
+                   excitation_kwargs={"height": 1.0, "speed": 30.0}, random_phase=False)  # the bump at 1 s
     env.reset(seed=0)
     a = np.zeros(1, np.float32)
     for _ in range(env.unwrapped.config.n_steps):
@@ -31,7 +31,7 @@ def test_terminal_step_of_a_large_fast_bump_renders():
     _frame_ok(env.render())
 
 
-@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeat-v1"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/PaperSeat-v2", "SeatEnv/TruckSeat-v2"])
 @pytest.mark.parametrize("value", [1e300, -1e300, 1e-300, 3.0])
 def test_any_finite_state_renders(env_id, value):
     env = gym.make(env_id, render_mode="rgb_array")

@@ -29,14 +29,14 @@ _OUT = {k: j for j, k in enumerate(TRUCK_OUTPUT_NAMES)}
 _ST = {k: j for j, k in enumerate(TRUCK_STATE_NAMES)}
 
 CASES = [
-    ("SeatEnv/PaperSeat-v1", {}),
-    ("SeatEnv/PaperSeat-v1", dict(seat_force_law="nonlinear", initial_state=(0.02, -0.1))),
-    ("SeatEnv/PaperSeat-v1", dict(sensor_noise=True, action_delay=2, observation_mode="full_state")),
-    ("SeatEnv/TruckSeat-v1", {}),
-    ("SeatEnv/TruckSeat-v1", dict(sensor_noise=True, action_delay=3, observation_mode="full_state")),
-    ("SeatEnv/TruckSeatRandom-v1", dict(tire_contact="unilateral")),
-    ("SeatEnv/TruckSeatRoad-v0", dict(observation_mode="full_state")),
-    ("SeatEnv/TruckSeatBump-v1", dict(sensor_noise=True)),
+    ("SeatEnv/PaperSeat-v2", {}),
+    ("SeatEnv/PaperSeat-v2", dict(seat_force_law="nonlinear", initial_state=(0.02, -0.1))),
+    ("SeatEnv/PaperSeat-v2", dict(sensor_noise=True, action_delay=2, observation_mode="full_state")),
+    ("SeatEnv/TruckSeat-v2", {}),
+    ("SeatEnv/TruckSeat-v2", dict(sensor_noise=True, action_delay=3, observation_mode="full_state")),
+    ("SeatEnv/TruckSeatRandom-v2", dict(tire_contact="unilateral")),
+    ("SeatEnv/TruckSeatRoad-v2", dict(observation_mode="full_state")),
+    ("SeatEnv/TruckSeatBump-v2", dict(sensor_noise=True)),
 ]
 
 
@@ -100,7 +100,7 @@ def test_one_added_row_is_observed(monkeypatch):
     row = Observation("seat_accel", "m/s^2", "seat acceleration", "seat_accel",
                       {"truck": 9.81, "seat_only": 9.81}, noise=None)
     monkeypatch.setattr(schema, "OBSERVATIONS", schema.OBSERVATIONS + (row,))
-    for env_id in ("SeatEnv/TruckSeat-v1", "SeatEnv/PaperSeat-v1"):
+    for env_id in ("SeatEnv/TruckSeat-v2", "SeatEnv/PaperSeat-v2"):
         env = gym.make(env_id)
         assert env.observation_space.shape == (13,)
         assert env.unwrapped.observation_names[-1] == "seat_accel"
@@ -122,7 +122,7 @@ def test_a_row_with_an_unknown_source_is_refused(monkeypatch):
     row = Observation("oops", "1", "", "W.no_such_row", {"truck": 1.0})
     monkeypatch.setattr(schema, "OBSERVATIONS", schema.OBSERVATIONS + (row,))
     with pytest.raises(ValueError, match="oops.*W.no_such_row"):
-        gym.make("SeatEnv/TruckSeat-v1")
+        gym.make("SeatEnv/TruckSeat-v2")
 
 
 # ---------------------------------------------------------------------------- every entry's signal
@@ -131,8 +131,8 @@ def _signals(sim, prev_t, prev_action):
     cfg = sim.config
     t = sim.t.copy()
     s = sim.state.copy()
-    z, zd = sim.excitation.sample(t)
-    x_hd, xd_hd, xdd_hd = sim.reference.sample(t)
+    z, zd = sim.excitation.sample(t + sim.excitation_shift)  # the -v2 episode's drawn shifts (0 before)
+    x_hd, xd_hd, xdd_hd = sim.reference.sample(t + sim.reference_shift)
     sig = dict(x_hd=x_hd[0], xdot_hd=xd_hd[0], xddot_hd=xdd_hd[0], prev_action=prev_action,
                time_fraction=t[0] / cfg.episode_duration)
     if sim.truck:
@@ -150,7 +150,7 @@ def _signals(sim, prev_t, prev_action):
         if prev_t is None:  # at reset the floor acceleration is reported as 0
             facc = 0.0
         else:
-            facc = (zd[0, 0] - sim.excitation.sample(np.array([prev_t]))[1][0, 0]) / sim.dt
+            facc = (zd[0, 0] - sim.excitation.sample(np.array([prev_t]) + sim.excitation_shift)[1][0, 0]) / sim.dt
         sig.update(x_h=s[0, 0], xdot_h=s[1, 0], x_s=z[0, 0], xdot_s=zd[0, 0], xddot_s=facc, load_pressure=0.0,
                    spool_position=0.0)
         acc = seat_only_rhs(s, sim.params.copy(), z[0], zd[0], np.zeros(1), cfg.seat_force_law == "nonlinear")

@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from seat_env import benchmark
 from train import select as S
 from train.sweep import trial_dir
 
@@ -21,7 +22,8 @@ def _sweep(tmp_path, test_scores):
         (d / "best_model.json").write_text(json.dumps({"algo": "PPO", "seed": seed}))
         lines.append({"status": "ok", "trial": trial, "algorithm": "ppo_residual", "variant": "default",
                       "task": "TruckSeat", "seed": seed, "budget": 50000, "score": score, "failed": False,
-                      "ratios": {"tracking_rms": score}, "config": {}, "versions": {}, "wall_time_s": 1.0})
+                      "ratios": {"tracking_rms": score}, "config": {}, "versions": {}, "wall_time_s": 1.0,
+                      "protocol_version": benchmark.PROTOCOL_VERSION})
     (out / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
     return out
 
@@ -31,8 +33,10 @@ def test_the_pick_is_the_best_validation_run_not_the_best_test_run(tmp_path):
     # validation scores (cached as validation_scores stores them): seed 1 is best on validation,
     # seed 0 on test; the pick must be seed 1
     tag = S.validation_tag("TruckSeat")
-    assert tag == "validation[55.0x1,75.0x1,95.0x1]"  # the validation cells' seat masses, not the test's
-    cache = {f"reference/TruckSeat/{tag}": {"75.0": {}}}
+    # the validation cells' seat masses, not the test's, and the protocol version's episodes
+    assert tag == "v2:validation[55.0x8,75.0x8,95.0x8]" and S.validation_tag("TruckSeat", 1) == \
+        "validation[55.0x1,75.0x1,95.0x1]"
+    cache = {f"reference/TruckSeat/{tag}": {"reference": {"75.0": {}}, "no_control": {"75.0": {}}}}
     for seed, v in enumerate([0.95, 1.05, 1.05]):
         cache[f"ppo_residual/TruckSeat/s{seed}/{tag}"] = {"score": v, "ratios": {}, "failed": False}
     (out / S.SELECTION).write_text(json.dumps(cache))
@@ -73,7 +77,7 @@ def test_a_variant_is_selected_apart_from_the_default_runs(tmp_path):
         extra.append({**lines[seed], "trial": trial, "variant": "small", "score": 0.5})
     (out / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines + extra))
     tag = S.validation_tag("TruckSeat")
-    cache = {f"reference/TruckSeat/{tag}": {"75.0": {}}}
+    cache = {f"reference/TruckSeat/{tag}": {"reference": {"75.0": {}}, "no_control": {"75.0": {}}}}
     for r in lines + extra:
         cache[f"{r['trial']}/{tag}"] = {"score": 1.0, "ratios": {}, "failed": False}
     (out / S.SELECTION).write_text(json.dumps(cache))

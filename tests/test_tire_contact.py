@@ -131,13 +131,13 @@ def test_bilateral_is_the_default_and_bad_contact_is_named():
     with pytest.raises(ValueError, match="tire_contact.*'sticky'"):
         truck_step(state, col, np.vstack([z0, zd0]), np.vstack([z1, zd1]), np.zeros(1), DT, 4, tire_contact="sticky")
     with pytest.raises(ValueError, match="tire_contact"):
-        gym.make("SeatEnv/TruckSeat-v1", tire_contact="sticky")
+        gym.make("SeatEnv/TruckSeat-v2", tire_contact="sticky")
     with pytest.raises(ValueError, match="tire_contact"):
-        gym.make("SeatEnv/PaperSeat-v1", tire_contact="unilateral")
+        gym.make("SeatEnv/PaperSeat-v2", tire_contact="unilateral")
 
 
 def test_contact_rows_in_single_and_vector_infos_and_at_reset():
-    env = gym.make("SeatEnv/TruckSeatBump-v1", tire_contact="unilateral", episode_duration=1.3,
+    env = gym.make("SeatEnv/TruckSeatBump-v2", tire_contact="unilateral", episode_duration=1.3,
                    excitation_kwargs={"t_start": 0.01})
     env.reset(seed=0)
     lifted = 0.0
@@ -150,7 +150,7 @@ def test_contact_rows_in_single_and_vector_infos_and_at_reset():
     # the 5 cm bump at 10 m/s lifts the left tires; the chapter's tire damping peaks far above static
     assert em["tire_lift_off_time"] == pytest.approx(lifted, abs=1e-12) and lifted > 0.01
     assert em["peak_tire_force_ratio"] > 5.0
-    venv = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=2, episode_duration=0.01)
+    venv = gym.make_vec("SeatEnv/TruckSeat-v2", num_envs=2, episode_duration=0.01)
     venv.reset(seed=0)
     for _ in range(10):
         _, _, _, trunc, info = venv.step(np.zeros((2, 1), dtype=np.float32))
@@ -158,8 +158,11 @@ def test_contact_rows_in_single_and_vector_infos_and_at_reset():
     assert trunc.all()
     _, _, _, _, info = venv.step(np.zeros((2, 1), dtype=np.float32))  # the reset step: at rest, t = 0
     p = ModelParams()
-    z, zd = RoadSweep().sample(np.zeros(1))  # the road under the resting truck (right track at -A)
+    # the road under the resting truck at each env's drawn start (t = 0 shifted by its episode's draw)
+    z, zd = RoadSweep().sample(venv.sim.excitation_shift)
     f0 = static_tire_loads(pack_truck(p)[:, None])[:, 0]
-    ratio = np.max(1.0 - _tire_forces(np.zeros(12), p.truck, z[:, 0], zd[:, 0]) / f0)
-    assert np.all(info["tire_lift_off"] == 0.0) and ratio > 1.0
-    assert info["tire_force_ratio"] == pytest.approx(np.full(2, ratio), rel=1e-12)
+    forces = [_tire_forces(np.zeros(12), p.truck, z[:, i], zd[:, i]) for i in range(2)]
+    ratio = np.array([np.max(1.0 - f / f0) for f in forces])
+    lifted = np.array([float(np.sum(f0 - f < 0.0)) for f in forces])  # tires the bilateral law pulls with
+    assert np.array_equal(info["tire_lift_off"], lifted) and np.all(ratio > 1.0)
+    assert info["tire_force_ratio"] == pytest.approx(ratio, rel=1e-12)

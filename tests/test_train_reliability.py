@@ -55,7 +55,7 @@ def _killed_run(out: Path, sig: int) -> subprocess.CompletedProcess:
                     os.kill(os.getpid(), {int(sig)})
                 return self.inner.predict(obs, episode_start=episode_start)
 
-        evaluate("SeatEnv/PaperSeat-v1", KillAt(), {EPISODES}, 10_000, env_kwargs={SHORT!r}, out={str(out)!r},
+        evaluate("SeatEnv/PaperSeat-v2", KillAt(), {EPISODES}, 10_000, env_kwargs={SHORT!r}, out={str(out)!r},
                  num_envs=1, progress=False)
     """)
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
@@ -65,7 +65,7 @@ def _killed_run(out: Path, sig: int) -> subprocess.CompletedProcess:
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
 def test_killed_evaluate_resumes_to_the_uninterrupted_result(tmp_path, sig):
-    ref = evaluate("SeatEnv/PaperSeat-v1", "smc_qft", EPISODES, 10_000, env_kwargs=SHORT, out=tmp_path / "ref.jsonl",
+    ref = evaluate("SeatEnv/PaperSeat-v2", "smc_qft", EPISODES, 10_000, env_kwargs=SHORT, out=tmp_path / "ref.jsonl",
                    num_envs=1, progress=False)
     out = tmp_path / "ev.jsonl"
     proc = _killed_run(out, sig)
@@ -73,8 +73,8 @@ def test_killed_evaluate_resumes_to_the_uninterrupted_result(tmp_path, sig):
     first = out.read_bytes()
     assert len(read_jsonl(out)) == 1  # episode 0 finished, episode 1 was cut
     with open(out, "ab") as fh:  # and a line torn by the kill
-        fh.write(b'{"env_id": "SeatEnv/PaperSeat-v1", "policy": "smc_qft", "seed": 10001, "metr')
-    recs = evaluate("SeatEnv/PaperSeat-v1", "smc_qft", EPISODES, 10_000, env_kwargs=SHORT, out=out, num_envs=1,
+        fh.write(b'{"env_id": "SeatEnv/PaperSeat-v2", "policy": "smc_qft", "seed": 10001, "metr')
+    recs = evaluate("SeatEnv/PaperSeat-v2", "smc_qft", EPISODES, 10_000, env_kwargs=SHORT, out=out, num_envs=1,
                     progress=False)
     assert out.read_bytes().startswith(first)  # finished episodes are kept, not rerun
     lines = read_jsonl(out)
@@ -82,7 +82,7 @@ def test_killed_evaluate_resumes_to_the_uninterrupted_result(tmp_path, sig):
     assert [_comparable(r) for r in lines] == [_comparable(r) for r in ref]
     assert [_comparable(r) for r in recs] == [_comparable(r) for r in ref]
     # a complete file: nothing runs (a policy that cannot run proves it) and the records come back
-    again = evaluate("SeatEnv/PaperSeat-v1", _Unrunnable(), EPISODES, 10_000, env_kwargs=SHORT, out=out,
+    again = evaluate("SeatEnv/PaperSeat-v2", _Unrunnable(), EPISODES, 10_000, env_kwargs=SHORT, out=out,
                      policy_name="smc_qft", progress=False)
     assert [_comparable(r) for r in again] == [_comparable(r) for r in ref]
 
@@ -168,14 +168,14 @@ def test_cli_unknown_env_exits_2_listing_the_ids(tmp_path, capsys, cmd):
 def test_env_id_parser_accepts_the_three_spellings():
     from seat_env.envs import parse_env_id
 
-    for spec in ("SeatEnv/TruckSeat-v1", "seat_env:SeatEnv/TruckSeat-v1"):
-        assert parse_env_id(spec) == ("SeatEnv/TruckSeat-v1", "TruckSeat")
+    for spec in ("SeatEnv/TruckSeat-v2", "seat_env:SeatEnv/TruckSeat-v2"):
+        assert parse_env_id(spec) == ("SeatEnv/TruckSeat-v2", "TruckSeat")
     # a bare name is the newest registered version, as Gymnasium resolves an unversioned id
     from gymnasium.envs.registration import find_highest_version
 
     newest = find_highest_version("SeatEnv", "TruckSeat")
     assert newest == max(0, *TASK_VERSIONS["TruckSeat"]) and parse_env_id("TruckSeat") == (f"SeatEnv/TruckSeat-v{newest}", "TruckSeat")
-    for spec in ("TruckSeat-v7", "Other/TruckSeat-v1", "gym:SeatEnv/TruckSeat-v1", "Truck", ""):
+    for spec in ("TruckSeat-v7", "Other/TruckSeat-v1", "gym:SeatEnv/TruckSeat-v2", "Truck", ""):
         with pytest.raises(ValueError, match="registered ids"):
             parse_env_id(spec)
 
@@ -241,7 +241,7 @@ def test_shipped_agents_load_without_unpickling_and_act_as_sb3_loads_them(monkey
 def _tiny_model(tmp_path: Path) -> Path:
     import gymnasium as gym
 
-    env = gym.make("SeatEnv/PaperSeat-v1", **SHORT)
+    env = gym.make("SeatEnv/PaperSeat-v2", **SHORT)
     path = tmp_path / "agent.zip"
     sb3.PPO("MlpPolicy", env, n_steps=64, batch_size=32, seed=0, device="cpu").save(path)
     return path

@@ -30,7 +30,7 @@ TINY = {
 }
 
 
-def _train(tmp, env_id="SeatEnv/TruckSeat-v1", steps=256, seed=0, algo="ppo", **over):
+def _train(tmp, env_id="SeatEnv/TruckSeat-v2", steps=256, seed=0, algo="ppo", **over):
     base = TINY if algo == "ppo" else {k: v for k, v in TINY.items() if k != "algo_kwargs"}
     cfg = training.merge_config(base, over)
     return training.train(algo, env_id, cfg, seed=seed, total_timesteps=steps, out_dir=tmp, progress=False, verbose=0)
@@ -73,7 +73,7 @@ def test_config_overrides_and_checks(tmp_path):
     with pytest.raises(ValueError, match="unknown config"):
         _train(tmp_path / "z", learning_rate=1.0)
     for algo in training.ALGOS:
-        for env_id in ("SeatEnv/PaperSeat-v1", "SeatEnv/TruckSeatRandom-v1"):
+        for env_id in ("SeatEnv/PaperSeat-v2", "SeatEnv/TruckSeatRandom-v2"):
             cfg = training.load_config(training.default_config_path(algo, env_id))
             assert cfg["algo"] == algo
             training._check_config(training.merge_config(training.DEFAULTS, {k: v for k, v in cfg.items()
@@ -188,7 +188,7 @@ def test_saved_residual_model_loads_and_is_deterministic(tmp_path):
         runs.append(np.array(acts))
     np.testing.assert_array_equal(runs[0], runs[1])
     assert np.all(np.abs(runs[0]) <= 1.0)
-    recs = evaluate("SeatEnv/TruckSeat-v1", pol, 2, 10_000, env_kwargs={"episode_duration": 0.1}, progress=False)
+    recs = evaluate("SeatEnv/TruckSeat-v2", pol, 2, 10_000, env_kwargs={"episode_duration": 0.1}, progress=False)
     assert len(recs) == 2 and recs[0]["steps"] == 100
 
 
@@ -267,15 +267,15 @@ def test_zero_init_residual_agent_is_smc_qft(tmp_path, obs_base):
     """A zero-initialised residual agent (no learning: lr 0) reproduces smc_qft's episode exactly."""
     from train.evaluate import evaluate
 
-    best = _train(tmp_path / "run", env_id="SeatEnv/TruckSeatRandom-v1", steps=128, zero_init=True,
+    best = _train(tmp_path / "run", env_id="SeatEnv/TruckSeatRandom-v2", steps=128, zero_init=True,
                   residual={"enabled": True, "scale": 0.2, "obs_baseline_action": obs_base},
                   policy_kwargs={"net_arch": [16, 16], "log_std_init": -2.5},
                   algo_kwargs={"n_steps": 64, "batch_size": 64, "n_epochs": 1, "learning_rate": 0.0})
     pol = agents.load_path(best)
     assert pol.residual["obs_baseline_action"] is obs_base
     kw = {"episode_duration": 1.2, "t_reach": 0.2}
-    got = evaluate("SeatEnv/TruckSeatRandom-v1", pol, 2, 10_000, env_kwargs=kw, progress=False)
-    ref = evaluate("SeatEnv/TruckSeatRandom-v1", "smc_qft", 2, 10_000, env_kwargs=kw, progress=False)
+    got = evaluate("SeatEnv/TruckSeatRandom-v2", pol, 2, 10_000, env_kwargs=kw, progress=False)
+    ref = evaluate("SeatEnv/TruckSeatRandom-v2", "smc_qft", 2, 10_000, env_kwargs=kw, progress=False)
     for g, r in zip(got, ref):
         for k in ("tracking_rms", "chattering_energy", "peak_force", "awk_rms"):
             assert g["metrics"][k] == pytest.approx(r["metrics"][k], rel=1e-9, abs=1e-12), k
@@ -288,7 +288,7 @@ def test_zero_init_residual_agent_is_smc_qft(tmp_path, obs_base):
 def test_learned_policy_matches_training_wrappers(tmp_path):
     """LearnedPolicy (load_path) gives the same actions as the training wrapper chain on the same episode."""
 
-    best = _train(tmp_path / "run", env_id="SeatEnv/TruckSeatRandom-v1", steps=256,
+    best = _train(tmp_path / "run", env_id="SeatEnv/TruckSeatRandom-v2", steps=256,
                   residual={"enabled": True, "scale": 0.1, "obs_baseline_action": True})
     pol = agents.load_path(best)
     cfg = training.merge_config(training.DEFAULTS, training.merge_config(
@@ -321,7 +321,7 @@ def test_shipped_agents_load_by_name():
             assert isinstance(pol, LearnedPolicy) and pol.residual["baseline"] == meta["residual"]["baseline"]
         else:  # an agent trained from scratch at 1 kHz is SB3's model behind the observation normaliser
             assert isinstance(pol, SB3Policy) and pol.model.__class__.__name__ == meta["algo"]
-        assert meta["env_id"] == task_id(name)  # picked from the published sweep on the official ids
+        assert meta["env_id"] == task_id(name, 1)  # picked from the published (protocol 1) sweep on its ids
         # small enough to ship in the repo: a residual-SAC zip ([256, 256] actor, two critics, their
         # targets and three Adam states, all SB3's loader needs) is 3.1 MB, a PPO one 0.15 MB
         assert (agents.AGENT_DIR / f"{name}.zip").stat().st_size < 4_000_000
@@ -415,21 +415,21 @@ def test_frame_stacked_zero_init_residual_is_smc_qft_and_policy_matches_wrappers
 
     res_cfg = {"enabled": True, "scale": 0.2, "obs_baseline_action": True, "hp_penalty": 10.0,
                "lowpass_hz": lowpass_hz}
-    best = _train(tmp_path / "zi", env_id="SeatEnv/TruckSeatRandom-v1", steps=128, zero_init=True, frame_stack=k,
+    best = _train(tmp_path / "zi", env_id="SeatEnv/TruckSeatRandom-v2", steps=128, zero_init=True, frame_stack=k,
                   residual=res_cfg, policy_kwargs={"net_arch": [16, 16], "log_std_init": -2.5},
                   algo_kwargs={"n_steps": 64, "batch_size": 64, "n_epochs": 1, "learning_rate": 0.0})
     pol = agents.load_path(best)
     assert isinstance(pol, LearnedPolicy) and pol.frame_stack == k and pol.lowpass_hz == lowpass_hz
     kw = {"episode_duration": 1.2, "t_reach": 0.2}
-    got = evaluate("SeatEnv/TruckSeatRandom-v1", pol, 2, 10_000, env_kwargs=kw, progress=False)
-    ref = evaluate("SeatEnv/TruckSeatRandom-v1", "smc_qft", 2, 10_000, env_kwargs=kw, progress=False)
+    got = evaluate("SeatEnv/TruckSeatRandom-v2", pol, 2, 10_000, env_kwargs=kw, progress=False)
+    ref = evaluate("SeatEnv/TruckSeatRandom-v2", "smc_qft", 2, 10_000, env_kwargs=kw, progress=False)
     for g, r in zip(got, ref):
         for m in ("tracking_rms", "chattering_energy", "peak_force", "awk_rms"):
             assert g["metrics"][m] == pytest.approx(r["metrics"][m], rel=1e-9, abs=1e-12), m
 
     # a trained (non-zero) agent: LearnedPolicy == training wrapper chain, across episode ends
     trained = {"enabled": True, "scale": 0.1, "obs_baseline_action": True, "lowpass_hz": lowpass_hz}
-    best = _train(tmp_path / "tr", env_id="SeatEnv/TruckSeatRandom-v1", steps=256, frame_stack=k, residual=trained)
+    best = _train(tmp_path / "tr", env_id="SeatEnv/TruckSeatRandom-v2", steps=256, frame_stack=k, residual=trained)
     pol = agents.load_path(best)
     assert pol.frame_stack == k
     cfg = training.merge_config(training.DEFAULTS, training.merge_config(TINY, {"frame_stack": k, "residual": trained}))

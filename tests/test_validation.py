@@ -64,7 +64,7 @@ TASKS = tuple(TASK_DEFAULTS)
 ])
 def test_bad_option_raises_value_error_naming_it(kwargs, name):
     with pytest.raises(ValueError, match=name) as exc:
-        gym.make("SeatEnv/TruckSeat-v1", **kwargs)
+        gym.make("SeatEnv/TruckSeat-v2", **kwargs)
     assert "got" in str(exc.value)  # and the value
 
 
@@ -92,7 +92,7 @@ def test_accepted_values_are_normalised():
 def test_num_envs_must_be_a_positive_int():
     for bad in (True, 0, 2.0, "2"):
         with pytest.raises((ValueError, TypeError), match="num_envs"):
-            gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=bad)
+            gym.make_vec("SeatEnv/TruckSeat-v2", num_envs=bad)
 
 
 # ---------------------------------------------------------------------------- actions
@@ -103,8 +103,8 @@ NON_NUMERIC = ["0.5", {"a": 0.5}, None, np.array(["0.5"]), np.array([0.5], dtype
 @pytest.mark.parametrize("bad", NON_NUMERIC, ids=lambda v: type(v).__name__ + str(getattr(v, "dtype", "")))
 @pytest.mark.parametrize("vector", [False, True])
 def test_non_numeric_action_raises_type_error_and_keeps_state(bad, vector):
-    env = gym.make_vec("SeatEnv/TruckSeatRandom-v1", num_envs=1) if vector else \
-        gym.make("SeatEnv/TruckSeatRandom-v1").unwrapped
+    env = gym.make_vec("SeatEnv/TruckSeatRandom-v2", num_envs=1) if vector else \
+        gym.make("SeatEnv/TruckSeatRandom-v2").unwrapped
     env.reset(seed=1)
     env.step(np.full((1, 1) if vector else 1, 0.3, np.float32))
     sim = env.sim
@@ -121,13 +121,13 @@ def test_non_numeric_action_raises_type_error_and_keeps_state(bad, vector):
                                  [1, 2], [True, 1, 2], np.array([[1, 2, 3]]), {0: 1}, (None, 1, 2)],
                          ids=repr)
 def test_vector_reset_seed_must_be_a_non_negative_int_or_a_sequence_of_them(bad):
-    env = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=3)
+    env = gym.make_vec("SeatEnv/TruckSeat-v2", num_envs=3)
     with pytest.raises(ValueError, match="seed"):
         env.reset(seed=bad)
 
 
 def test_vector_reset_accepts_numpy_ints_and_arrays():
-    env = gym.make_vec("SeatEnv/TruckSeatRoad-v0", num_envs=3, episode_duration=0.01)
+    env = gym.make_vec("SeatEnv/TruckSeatRoad-v2", num_envs=3, episode_duration=0.01)
     runs = []
     for seed in (4, np.int64(4), [4, 5, 6], (4, 5, 6), np.array([4, 5, 6])):
         runs.append(env.reset(seed=seed)[0])
@@ -198,7 +198,7 @@ def test_fuzz_actions_give_clean_errors_and_never_corrupt_the_state():
 def test_vector_actions_out_of_range_are_clipped_and_non_finite_refused(dtype):
     import copy
 
-    env = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=4)
+    env = gym.make_vec("SeatEnv/TruckSeat-v2", num_envs=4)
     env.reset(seed=2)
     twin = copy.deepcopy(env)
     big = np.array([[0.2], [5.0], [-7.0], [1.0]], dtype)

@@ -64,7 +64,7 @@ def pair(env_id: str, mode: str, **kw):
     return native, sync
 
 
-@pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeatRandom-v1", "SeatEnv/PaperSeat-v1"])
+@pytest.mark.parametrize("env_id", ["SeatEnv/TruckSeatRandom-v2", "SeatEnv/PaperSeat-v2"])
 def test_reset_info_is_gymnasium_layout(env_id):
     native, sync = pair(env_id, "next_step")
     _, vi = native.reset(seed=4)
@@ -81,7 +81,7 @@ def test_reset_info_is_gymnasium_layout(env_id):
 
 @pytest.mark.parametrize("mode", ["next_step", "same_step"])
 def test_step_info_holds_everything_sync_has(mode):
-    native, sync = pair("SeatEnv/TruckSeatRandom-v1", mode)
+    native, sync = pair("SeatEnv/TruckSeatRandom-v2", mode)
     native.reset(seed=8)
     sync.reset(seed=8)
     rng = np.random.default_rng(0)
@@ -111,7 +111,7 @@ def test_step_info_holds_everything_sync_has(mode):
 def test_step_info_is_not_overwritten_by_the_next_step(n):
     """A step's info arrays stay as they were when later steps run (for N = 1 the step reuses
     its buffers, so the vector env hands out copies)."""
-    env = gym.make_vec("SeatEnv/TruckSeat-v1", num_envs=n)
+    env = gym.make_vec("SeatEnv/TruckSeat-v2", num_envs=n)
     env.reset(seed=1)
     a = np.full((n, 1), 0.3, np.float32)
     _, r, _, _, info = env.step(a)
@@ -124,7 +124,7 @@ def test_step_info_is_not_overwritten_by_the_next_step(n):
 
 def test_dict_info_to_list_and_episode_statistics():
     venv = DictInfoToList(RecordEpisodeStatistics(gym.make_vec(
-        "SeatEnv/TruckSeat-v1", num_envs=N, episode_duration=STEPS * 1e-3, t_reach=0.0)))
+        "SeatEnv/TruckSeat-v2", num_envs=N, episode_duration=STEPS * 1e-3, t_reach=0.0)))
     _, infos = venv.reset(seed=0)
     assert len(infos) == N and all("nominal_params" in i for i in infos)
     for step in range(STEPS):
@@ -139,9 +139,9 @@ def test_dict_info_to_list_and_episode_statistics():
 @pytest.mark.parametrize("name", baselines.available())
 def test_baselines_take_either_nominal_params(name):
     """A baseline reset with the vector info's nominal_params acts as one reset with the single env's."""
-    venv = gym.make_vec("SeatEnv/TruckSeatRandom-v1", num_envs=2, episode_duration=0.01)
+    venv = gym.make_vec("SeatEnv/TruckSeatRandom-v2", num_envs=2, episode_duration=0.01)
     obs, vi = venv.reset(seed=3)
-    env = gym.make("SeatEnv/TruckSeatRandom-v1", episode_duration=0.01)
+    env = gym.make("SeatEnv/TruckSeatRandom-v2", episode_duration=0.01)
     _, si = env.reset(seed=3)
     from_vector, from_single = baselines.make(name), baselines.make(name)
     from_vector.reset(vi["nominal_params"], 2)

@@ -39,7 +39,7 @@ def record_episode(env, times) -> list[float]:
 def test_frames_match_duration_at_declared_fps(stamped_frames, fps, skip):
     duration = 0.2
     kw = {} if fps is None else {"render_fps": fps}
-    env = gym.make("SeatEnv/TruckSeat-v1", render_mode="rgb_array_list", episode_duration=duration, **kw)
+    env = gym.make("SeatEnv/TruckSeat-v2", render_mode="rgb_array_list", episode_duration=duration, **kw)
     assert env.unwrapped.frame_skip == skip
     declared = env.metadata["render_fps"]
     assert declared == pytest.approx(1.0 / (skip * 1e-3), rel=1e-12)
@@ -51,19 +51,19 @@ def test_frames_match_duration_at_declared_fps(stamped_frames, fps, skip):
 
 
 def test_default_video_fps_and_per_step_rate():
-    assert gym.make("SeatEnv/TruckSeat-v1", render_mode="rgb_array_list").metadata["render_fps"] == VIDEO_FPS
+    assert gym.make("SeatEnv/TruckSeat-v2", render_mode="rgb_array_list").metadata["render_fps"] == VIDEO_FPS
     # rgb_array: one frame a step, so a per-step recorder (SB3's VecVideoRecorder) plays in real time
-    assert gym.make("SeatEnv/TruckSeat-v1", render_mode="rgb_array").metadata["render_fps"] == 1000.0
-    slow = gym.make("SeatEnv/TruckSeat-v1", render_mode="rgb_array", control_period=2e-3)
+    assert gym.make("SeatEnv/TruckSeat-v2", render_mode="rgb_array").metadata["render_fps"] == 1000.0
+    slow = gym.make("SeatEnv/TruckSeat-v2", render_mode="rgb_array", control_period=2e-3)
     assert slow.metadata["render_fps"] == 500.0
 
 
 @pytest.mark.parametrize("bad", [0, -5, 1001, float("nan"), "25"])
 def test_bad_render_fps(bad):
     with pytest.raises(ValueError, match="render_fps"):
-        gym.make("SeatEnv/TruckSeat-v1", render_mode="rgb_array_list", render_fps=bad)
+        gym.make("SeatEnv/TruckSeat-v2", render_mode="rgb_array_list", render_fps=bad)
 
 
 def test_render_fps_needs_the_list_mode():
     with pytest.raises(ValueError, match="render_fps.*rgb_array_list"):
-        gym.make("SeatEnv/TruckSeat-v1", render_mode="rgb_array", render_fps=25)
+        gym.make("SeatEnv/TruckSeat-v2", render_mode="rgb_array", render_fps=25)

@@ -13,8 +13,9 @@ Protocol (``docs/evaluation.md``):
 * per (task, mass, policy) and headline metric: mean ± 95 % Student-t CI over the episodes
   (``seat_env.metrics.mean_ci95``) and the ratio of the mean to :data:`REFERENCE`'s mean.
 
-Quick default: 10 episodes, 70 kg on every task except TruckSeat (50/70/100 kg). ``full=True``:
-10 episodes, all masses on every task but TruckSeatRandom.
+The runs are the protocol's quick split (``seat_env.benchmark.cells(task, "quick")``): 10 episodes,
+70 kg on every task except TruckSeat (50/70/100 kg); ``full=True``: all masses on every task but
+TruckSeatRandom.
 """
 
 from __future__ import annotations
@@ -57,8 +58,6 @@ REFERENCE = benchmark.REFERENCE
 HEADLINE_METRICS = ("tracking_rms", "tracking_max", "peak_force", "chattering_energy", "awk_rms", "vdv",
                     "max_stroke", "compute_mean_us")
 #: Defaults of the quick and the full suite.
-QUICK = {"episodes": 10, "masses": {"TruckSeat": MASSES}, "default_masses": (70.0,)}
-FULL = {"episodes": 10, "masses": {}, "default_masses": MASSES}
 #: Tasks whose one episode per policy is kept as time traces for the plots.
 TRACE_TASKS = ("TruckSeat", "PaperSeat")
 TRACE_MASS = 70.0
@@ -87,7 +86,6 @@ def _task_name(task: str) -> str:
 def plan_runs(tasks: Sequence[str], policies: Sequence[str], full: bool = False,
               masses: Sequence[float] | None = None) -> list[tuple[str, float | None, str]]:
     """The (task, seat_mass, policy) runs of the suite; ``seat_mass`` None = the task's own."""
-    cfg = FULL if full else QUICK
     runs = []
     for task in tasks:
         if task == "TruckSeatRandom":
@@ -95,7 +93,7 @@ def plan_runs(tasks: Sequence[str], policies: Sequence[str], full: bool = False,
         elif masses is not None:
             task_masses = tuple(masses)
         else:
-            task_masses = cfg["masses"].get(task, cfg["default_masses"])
+            task_masses = tuple(benchmark.cell_key(c) for c in benchmark.cells(task, "quick", full=full))
         for m in task_masses:
             for p in policies:
                 runs.append((task, m, p))
@@ -312,8 +310,7 @@ def run_compare(out_dir: str | Path | None = "compare_out", *, full: bool = Fals
         if p not in known and not p.startswith(("learned:", "sb3:")) and not p.endswith(".zip"):
             raise ValueError(f"unknown policy {p!r}; baselines: {baselines.available()}, learned agents: "
                              f"{learned_agents()} (or 'sb3:PATH')")
-    cfg = FULL if full else QUICK
-    n_ep = int(episodes if episodes is not None else cfg["episodes"])
+    n_ep = int(episodes if episodes is not None else benchmark.QUICK_EPISODES)
     if n_ep < 1:
         raise ValueError(f"episodes must be >= 1, got {n_ep}")
     if n_ep > len(EVAL_SEEDS):

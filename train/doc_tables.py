@@ -48,6 +48,38 @@ def task_ids() -> str:
     return "\n".join(rows)
 
 
+def episode_draws() -> str:
+    """Per official task: what each episode draws from its seed (the ranges the reference's and the
+    excitation's ``episode_shift_range()`` give, the road, the parameters) and its episodes per cell."""
+    from seat_env.benchmark import EPISODES, OFFICIAL_TASKS
+    from seat_env.envs import make_config
+    from seat_env.road import Excitation, make_excitation, make_reference
+
+    def span(lo: float, hi: float) -> str:
+        return f"U[{lo:g}, {hi:g}) s"
+
+    rows = ["| task | official id | reference | excitation | also drawn | episodes per cell |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    for task, official in OFFICIAL_TASKS.items():
+        cfg = make_config(task, version=int(official.rsplit("-v", 1)[1]))
+        ref = make_reference(cfg.reference, **cfg.reference_kwargs)
+        exc = make_excitation(cfg.excitation, **cfg.excitation_arguments())
+        r_lo, r_hi = ref.episode_shift_range() if cfg.random_phase else (0.0, 0.0)
+        e_lo, e_hi = exc.episode_shift_range() if cfg.random_phase else (0.0, 0.0)
+        reference = f"phase: shift {span(r_lo, r_hi)}" if r_hi > r_lo else "none (x_hd = 0)"
+        if e_hi > e_lo:
+            excitation = f"time shift {span(e_lo, e_hi)}"
+        elif type(exc).resample is not Excitation.resample:
+            excitation = "a new profile (its own draw)"
+        else:
+            excitation = "none"
+        also = [x for x, on in (("model parameters (randomisation box)", cfg.randomize),
+                                ("sensor noise", cfg.sensor_noise is not None)) if on]
+        rows.append(f"| {task} | `{official}` | {reference} | {excitation} | {', '.join(also) or '—'} | "
+                    f"{EPISODES[task]} |")
+    return "\n".join(rows)
+
+
 def _field_meanings(cls: type) -> dict[str, str]:
     """``{attribute: meaning}`` from a class docstring's numpydoc ``Attributes`` section, in Markdown."""
     doc = cls.__doc__.split("----------\n", 1)[1]
@@ -334,13 +366,13 @@ def v2_rescored(folder: str) -> str:
     from .sweep import line_cells, read_results
 
     tasks, table = score_table(read_results(ROOT / folder))
-    order = [t for t in benchmark.OFFICIAL_TASKS if t in tasks]
+    order = [t for t in benchmark.PROTOCOL_TASKS[1] if t in tasks]
     out = ["| method (v1 runs) | " + " | ".join(order) + " |", "|---|" + "---|" * len(order)]
     rows = []
     for algo, per in table.items():
         spans = []
         for task in order:
-            scores = sorted(benchmark.task_score_v2(task, line_cells(r), failed=r["failed"])["score"] for r in per.get(task, []))
+            scores = sorted(benchmark.task_score_v2(task, line_cells(r), failed=r["failed"], version=1)["score"] for r in per.get(task, []))
             lo, hi = (f"{round(x, 2) + 0.0:.2f}" for x in (scores[0], scores[-1])) if scores else ("—", "—")
             spans.append(lo if lo == hi else f"{lo} – {hi}")
         rows.append((algo, f"| `{algo}` | " + " | ".join(spans) + " |"))
@@ -350,6 +382,7 @@ def v2_rescored(folder: str) -> str:
 #: What a region may ask for, by name; each returns the region's Markdown from its source.
 GENERATORS: dict[str, Callable[..., str]] = {
     "task_ids": task_ids,
+    "episode_draws": episode_draws,
     "official_ids": official_ids,
     "task_options": task_options,
     "observations": observations,

@@ -27,17 +27,18 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from seat_env.benchmark import (BUDGETS, DEGRADATION_FLOOR, EPISODES, IMPROVEMENT_CAP, OFFICIAL_TASKS,  # noqa: F401 (re-exported)
-                                PROTOCOL_VERSION, REFERENCE, SCORE_METRICS, SEAT_MASSES, SEED_BASE, SEED_RANGES,
-                                SPLIT_SEAT_MASSES, SPLITS, TASK_IDS, TRAINING_SEEDS, VALIDATION_SEAT_MASSES, cell_means,
-                                cells, seeds, task_id, task_name, task_score)
+from seat_env.benchmark import (BUDGETS, DEGRADATION_FLOOR, EPISODES, IMPROVEMENT_CAP, MIN_EPISODES,  # noqa: F401 (re-exported)
+                                NO_CONTROL, OFFICIAL_TASKS, PROTOCOL_TASKS, PROTOCOL_VERSION, REFERENCE, SCORE_METRICS, SEAT_MASSES,
+                                SEED_BASE, SEED_RANGES, SPLIT_SEAT_MASSES, SPLITS, TASK_IDS, TRAINING_SEEDS,
+                                VALIDATION_SEAT_MASSES, anchors_path, cell_means, cells, score_cells, seeds, task_id,
+                                task_name, task_score)
 
 __all__ = ["OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE_METRICS", "IMPROVEMENT_CAP", "DEGRADATION_FLOOR",
            "SEAT_MASSES", "VALIDATION_SEAT_MASSES", "SPLIT_SEAT_MASSES", "EPISODES", "SPLITS", "SEED_BASE",
            "TRAINING_SEEDS", "BUDGETS", "N_BOOTSTRAP",
-           "task_id", "cells", "seeds", "evaluate_task", "cell_means", "task_score", "iqm", "interval_estimates",
-           "probability_of_improvement", "performance_profile", "spearman", "ALIGNMENT_POLICIES",
-           "reward_alignment", "main"]
+           "task_id", "cells", "seeds", "evaluate_task", "cell_means", "task_score", "score_cells", "iqm",
+           "interval_estimates", "probability_of_improvement", "performance_profile", "spearman", "ALIGNMENT_POLICIES",
+           "reward_alignment", "episodes_needed", "anchor_cells", "write_anchors", "main"]
 
 #: Bootstrap resamples of the interval estimates.
 N_BOOTSTRAP = 2000
@@ -57,19 +58,23 @@ ALIGNMENT_POLICIES: tuple[tuple[str, str, dict], ...] = (
 
 def evaluate_task(task: str, policy: Any, split: str = "test", *, policy_kwargs: Mapping[str, Any] | None = None,
                   policy_name: str | None = None, progress: bool = False, algo: str | None = None,
-                  env_id: str | None = None, env_kwargs: Mapping[str, Any] | None = None) -> list[dict]:
+                  env_id: str | None = None, env_kwargs: Mapping[str, Any] | None = None,
+                  version: int = PROTOCOL_VERSION, episodes: int | None = None, full: bool = False) -> list[dict]:
     """Every protocol episode of ``policy`` on ``task`` (records of :func:`train.evaluate.evaluate`).
 
     ``env_id`` replaces the official id (another version of the task); ``env_kwargs`` are added to
-    every cell's (e.g. a short ``episode_duration`` for smoke runs: no longer the protocol's numbers).
+    every cell's (e.g. a short ``episode_duration`` for smoke runs: no longer the protocol's numbers);
+    ``version`` picks the protocol (its ids and episode counts); ``episodes`` replaces the cells'
+    episode count (a pilot run); ``full``: every mass of the quick split.
     """
     from .evaluate import evaluate
 
-    tid = env_id or task_id(task)
+    tid = env_id or task_id(task, version)
     name = task_name(task)
     recs: list[dict] = []
-    for cell in cells(name, split):
-        recs += evaluate(tid, policy, cell["episodes"], seeds(split), env_kwargs={**cell["env_kwargs"],
+    for cell in cells(name, split, version, full=full):
+        n = cell["episodes"] if episodes is None else int(episodes)
+        recs += evaluate(tid, policy, n, seeds(split), env_kwargs={**cell["env_kwargs"],
                          **dict(env_kwargs or {})}, progress=progress, algo=algo, policy_kwargs=policy_kwargs,
                          policy_name=policy_name, extra={"task": name, "split": split})
     return recs
@@ -233,10 +238,13 @@ def reward_alignment(task: str, split: str = "validation", policies: Sequence[tu
                                         env_kwargs=None if reward_weights is None
                                         else {"reward_weights": dict(reward_weights)})
         runs[label] = have[label]
-    ref = cell_means(runs[REFERENCE])
+    if NO_CONTROL not in runs:
+        runs[NO_CONTROL] = evaluate_task(name, NO_CONTROL, split, env_id=tid, env_kwargs=None if reward_weights is None
+                                         else {"reward_weights": dict(reward_weights)})
+    ref, none = cell_means(runs[REFERENCE]), cell_means(runs[NO_CONTROL])
     rows = []
     for label in runs:
-        sc = task_score(runs[label], ref)
+        sc = score_cells(name, runs[label], ref, none)
         rows.append({"policy": label, "return": sc["return"], "score": sc["score"], "ratios": sc["ratios"],
                      "failed": sc["failed"]})
     rho = spearman([r["return"] for r in rows], [r["score"] for r in rows])
@@ -245,16 +253,74 @@ def reward_alignment(task: str, split: str = "validation", policies: Sequence[tu
             "records": [r for label in runs for r in runs[label]]}
 
 
+# --------------------------------------------------------------------------- the protocol's own figures
+def episodes_needed(task: str, policy: str = REFERENCE, split: str = "validation", pilot: int = 32,
+                    half_width: float = 0.05, version: int = PROTOCOL_VERSION) -> dict[str, Any]:
+    """Episodes per cell that put the 95 % CI of every target metric of ``policy`` within
+    ``±half_width`` of its mean: ``max over cells and metrics of ceil((1.96·s/(half_width·mean))²)``
+    from ``pilot`` episodes per cell of ``split`` (the normal approximation; a metric whose mean is 0
+    is left out), at least :data:`~seat_env.benchmark.MIN_EPISODES`. Returns ``{"episodes",
+    "worst": (cell, metric, coefficient of variation), "pilot"}``."""
+    recs = evaluate_task(task, policy, split, version=version, episodes=pilot)
+    need, worst = MIN_EPISODES, None
+    by_cell: dict[Any, list[Mapping[str, Any]]] = {}
+    for r in recs:
+        by_cell.setdefault((r.get("env_kwargs") or {}).get("seat_mass"), []).append(r)
+    for cell, rs in by_cell.items():
+        for k in SCORE_METRICS:
+            v = np.array([r["metrics"][k] for r in rs], dtype=float)
+            if v.mean() == 0.0:
+                continue
+            cv = float(v.std(ddof=1) / abs(v.mean()))
+            n = math.ceil((1.96 * cv / half_width) ** 2)
+            if worst is None or cv > worst[2]:
+                worst = (cell, k, cv)
+            need = max(need, n)
+    return {"task": task_name(task), "episodes": need, "worst": worst, "pilot": pilot}
+
+
+def anchor_cells(task: str, version: int = PROTOCOL_VERSION, progress: bool = False) -> dict[str, Any]:
+    """The reference's and no control's test-cell means on a task (the shipped anchors' entry)."""
+    out = {}
+    for which, policy in (("reference", REFERENCE), ("no_control", NO_CONTROL)):
+        means = cell_means(evaluate_task(task, policy, "test", version=version, progress=progress))
+        out[which] = {("null" if k is None else str(k)): {"metrics": c["metrics"], "n": c["n"]}
+                      for k, c in means.items()}
+    return out
+
+
+def write_anchors(version: int = PROTOCOL_VERSION, path: str | None = None, progress: bool = True) -> Path:
+    """Evaluate and write the anchors file of a protocol version (``seat_env/data/reference_v<N>_test.json``)."""
+    import json
+    from pathlib import Path
+
+    from .atomic import atomic_write_text
+
+    tasks = {}
+    for task in PROTOCOL_TASKS[version]:
+        if progress:
+            print(f"[anchors] {task}: {REFERENCE} and {NO_CONTROL} on the test cells", flush=True)
+        tasks[task] = anchor_cells(task, version)
+    doc = {"source": f"python -m train.protocol anchors (protocol {version}: {REFERENCE} and {NO_CONTROL} on the "
+                     f"test cells, seeds {SEED_BASE['test']} + j)",
+           "reference_policy": REFERENCE, "no_control_policy": NO_CONTROL, "tasks": tasks}
+    out = Path(path) if path else anchors_path(version)
+    atomic_write_text(out, json.dumps(doc, indent=1) + "\n")
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m train.protocol alignment [--tasks ...] [--version N] [--reward-weights JSON]
-    [--out FILE.json]``: the check's table."""
+    [--out FILE.json]``: the check's table; ``episodes``: the episode counts; ``anchors``: the anchors file."""
     import argparse
     import json
 
     from .evaluate import to_jsonable
 
     ap = argparse.ArgumentParser(prog="python -m train.protocol")
-    ap.add_argument("what", choices=["alignment"])
+    ap.add_argument("what", choices=["alignment", "episodes", "anchors"],
+                    help="alignment: the return-score rank check; episodes: the episodes per cell the CI rule "
+                         "needs (validation pilot); anchors: write the shipped anchors file (test cells)")
     ap.add_argument("--tasks", nargs="+", default=list(OFFICIAL_TASKS), metavar="TASK")
     ap.add_argument("--version", type=int, default=None, help="check SeatEnv/<task>-v<N> instead of the official id")
     ap.add_argument("--split", choices=list(SPLITS), default="validation")
@@ -271,6 +337,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             ap.error(f"--reward-weights: not JSON ({exc}): {args.reward_weights!r}")
         if not isinstance(weights, dict):
             ap.error(f"--reward-weights: must be a JSON object of RewardWeights fields, got {args.reward_weights!r}")
+    if args.what == "anchors":
+        print(write_anchors())
+        return 0
+    if args.what == "episodes":
+        for task in args.tasks:
+            res = episodes_needed(task)
+            cell, metric, cv = res["worst"]
+            print(f"{res['task']}: {res['episodes']} episodes per cell (worst: {metric} at {cell} kg, "
+                  f"coefficient of variation {cv:.3f}, {res['pilot']} pilot episodes)", flush=True)
+        return 0
     results = []
     for task in args.tasks:
         tid = None if args.version is None else f"SeatEnv/{task_name(task)}-v{args.version}"

@@ -26,10 +26,12 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from seat_env.benchmark import protocol_version_of
+
 from . import protocol
 from .agents import AGENT_DIR
 from .atomic import atomic_write_text
-from .sweep import algorithm_label, cell_means_of, read_results, reference_cells, trial_dir
+from .sweep import algorithm_label, anchors_of, read_results, reference_cells, trial_dir
 
 __all__ = ["validation_tag", "validation_scores", "select", "ship", "main"]
 
@@ -42,11 +44,21 @@ def _runs(out: Path, algorithm: str, task: str, variant: str = "default") -> lis
     return sorted(runs, key=lambda r: r["seed"])
 
 
-def validation_tag(task: str) -> str:
-    """``validation[<seat mass>x<episodes>,...]``: the validation cells of ``task``, part of every key of
-    ``selection.json``, so scores of another protocol's validation cells are never reused."""
-    return "validation[" + ",".join(f"{c['env_kwargs'].get('seat_mass', 'drawn')}x{c['episodes']}"
-                                    for c in protocol.cells(task, "validation")) + "]"
+def validation_tag(task: str, version: int = protocol.PROTOCOL_VERSION) -> str:
+    """``[v<N>:]validation[<seat mass>x<episodes>,...]``: the validation cells of ``task`` under a
+    protocol version (no prefix for version 1), part of every key of ``selection.json``, so scores
+    of another protocol's validation cells are never reused."""
+    tag = "validation[" + ",".join(f"{c['env_kwargs'].get('seat_mass', 'drawn')}x{c['episodes']}"
+                                   for c in protocol.cells(task, "validation", version)) + "]"
+    return tag if version == 1 else f"v{version}:{tag}"
+
+
+def _version_of(lines: Sequence[Mapping[str, Any]]) -> int:
+    """The one protocol version of a sweep's result lines (``ValueError`` naming them when mixed)."""
+    versions = sorted({protocol_version_of(r) for r in lines})
+    if len(versions) != 1:
+        raise ValueError(f"the runs were written under protocol versions {versions}; select within one version")
+    return versions[0]
 
 
 def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool = True,
@@ -65,14 +77,15 @@ def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool
         raise ValueError(f"{out}: no finished {label!r} runs on {task!r} in {out / 'results.jsonl'}")
     store = out / SELECTION
     cache = json.loads(store.read_text(encoding="utf-8")) if store.is_file() else {}
-    cells = validation_tag(task)
+    version = _version_of(runs)
+    cells = validation_tag(task, version)
     ref_key = f"reference/{task}/{cells}"
     if ref_key not in cache:
         if progress:
             print(f"[select] {task}: {protocol.REFERENCE} on the validation cells", file=sys.stderr, flush=True)
-        cache[ref_key] = reference_cells(task, "validation", {})
+        cache[ref_key] = reference_cells(task, "validation", {}, version)
         atomic_write_text(store, json.dumps(cache, indent=1, default=float))
-    ref = cell_means_of(cache[ref_key])
+    anchors = anchors_of(cache[ref_key])
     rows = []
     for r in runs:
         model = trial_dir(out, r["trial"]) / "best_model.zip"
@@ -81,8 +94,9 @@ def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool
             if progress:
                 print(f"[select] {r['trial']}: validation cells", file=sys.stderr, flush=True)
             algo = str(json.loads(model.with_suffix(".json").read_text(encoding="utf-8"))["algo"])
-            recs = protocol.evaluate_task(task, f"sb3:{model}", "validation", algo=algo, policy_name=r["trial"])
-            sc = protocol.task_score(recs, ref)
+            recs = protocol.evaluate_task(task, f"sb3:{model}", "validation", algo=algo, policy_name=r["trial"],
+                                          version=version)
+            sc = protocol.score_cells(task, recs, *anchors, version=version)
             cache[key] = {"score": sc["score"], "ratios": sc["ratios"], "failed": sc["failed"]}
             atomic_write_text(store, json.dumps(cache, indent=1, default=float))
         v = cache[key]
@@ -120,7 +134,7 @@ def ship(out: str | Path, task: str, algorithm: str, rows: Sequence[Mapping[str,
             "rule": "best protocol score on the validation cells (seat masses train.protocol.VALIDATION_SEAT_MASSES, "
                     "seeds train.protocol.SEED_BASE['validation'] + j) among the training seeds; "
                     "the test cells never used for the choice",
-            "validation_cells": validation_tag(task),
+            "validation_cells": validation_tag(task, _version_of([sweep_rec])),
             "chosen_seed": best["seed"],
             "per_seed": [{k: r[k] for k in ("seed", "validation_score", "test_score", "test_failed")} for r in rows],
             "test_score_of_chosen": best["test_score"], "test_ratios_of_chosen": best["test_ratios"],

@@ -57,7 +57,7 @@ from seat_env.benchmark import protocol_version_of
 from . import protocol
 
 __all__ = ["SweepError", "load_sweep", "plan_trials", "run_order", "run_sweep", "read_results", "trial_dir",
-           "algorithm_label", "reference_cells", "cell_means_of", "main", "LEARNED", "KEYS"]
+           "algorithm_label", "reference_cells", "cell_means_of", "anchors_of", "main", "LEARNED", "KEYS"]
 
 #: Learning algorithms of a sweep file: name -> (SB3 algorithm, residual on smc_qft).
 LEARNED = {"ppo": ("ppo", False), "sac": ("sac", False), "td3": ("td3", False),
@@ -302,7 +302,7 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
             earlier = float(meta["wall_time_s"]) - float(meta["wall_time_s_last_run"])
     records = protocol.evaluate_task(task, policy, split, algo=algo, policy_name=trial["trial"],
                                      env_kwargs=eval_env_kwargs)
-    sc = protocol.task_score(records, cell_means_of(reference))
+    sc = protocol.score_cells(task, records, *anchors_of(reference))
     return {"trial": trial["trial"], "algorithm": trial["algorithm"], "variant": trial["variant"], "task": task,
             "env_id": env_id, "seed": trial["seed"], "budget": trial["budget"], "split": split,
             "protocol_version": protocol.PROTOCOL_VERSION,
@@ -339,15 +339,28 @@ def read_results(out: str | os.PathLike) -> list[dict[str, Any]]:
     return list(last.values())
 
 
-def reference_cells(task: str, split: str, eval_env_kwargs: Mapping[str, Any]) -> dict[str, dict]:
-    """The reference policy's cell means on a task (keys: the seat mass as a string, ``"null"`` when drawn)."""
-    recs = protocol.evaluate_task(task, protocol.REFERENCE, split, env_kwargs=eval_env_kwargs)
-    return {("null" if k is None else str(k)): v for k, v in protocol.cell_means(recs).items()}
+def reference_cells(task: str, split: str, eval_env_kwargs: Mapping[str, Any],
+                    version: int = protocol.PROTOCOL_VERSION) -> dict[str, dict]:
+    """The score's anchors on a task, ``{"reference": cells, "no_control": cells}``: the reference
+    policy's and no control's cell means (keys: the seat mass as a string, ``"null"`` when drawn)."""
+    out = {}
+    for which, policy in (("reference", protocol.REFERENCE), ("no_control", protocol.NO_CONTROL)):
+        recs = protocol.evaluate_task(task, policy, split, env_kwargs=eval_env_kwargs, version=version)
+        out[which] = {("null" if k is None else str(k)): v for k, v in protocol.cell_means(recs).items()}
+    return out
 
 
 def cell_means_of(stored: Mapping[str, Any]) -> dict[Any, Any]:
-    """:func:`reference_cells`' keys back to :func:`train.protocol.cell_means`' (seat mass or None)."""
+    """Stored cells' keys back to :func:`train.protocol.cell_means`' (seat mass or None)."""
     return {(None if k == "null" else float(k)): v for k, v in stored.items()}
+
+
+def anchors_of(stored: Mapping[str, Any]) -> tuple[dict[Any, Any], dict[Any, Any] | None]:
+    """``(reference cells, no-control cells)`` of a task's stored anchors: :func:`reference_cells`'
+    entry, or a protocol-1 file's (the reference's cells alone; no control ``None``)."""
+    if "reference" in stored:
+        return cell_means_of(stored["reference"]), cell_means_of(stored["no_control"])
+    return cell_means_of(stored), None
 
 
 def _save_reference(out: Path, have: Mapping[str, dict]) -> None:

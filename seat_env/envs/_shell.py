@@ -58,9 +58,9 @@ _R = index(INFO_ROWS)
                     "tire_force_ratio"))
 N_INFO = len(INFO_ROWS)
 _WI = index(W_FIXED)
-W_T, W_STEPS, W_PREV, W_FACC, W_NPOS, W_REF_V, W_REF_A, W_TFRAC = (
+W_T, W_STEPS, W_PREV, W_FACC, W_NPOS, W_REF_V, W_REF_A, W_TFRAC, W_REF_SHIFT, W_EXC_SHIFT = (
     _WI[k] for k in ("t", "steps", "prev_action", "floor_accel", "noise_pos", "ref_vel", "ref_accel",
-                     "time_fraction"))
+                     "time_fraction", "reference_shift", "excitation_shift"))
 _C = index(CONSTS)
 (C_TRUCK, C_DT, C_NSUB, C_ACTION_SCALE, C_NDELAY, C_EXC_KIND, C_EXC_AMP, C_EXC_TRACKS, C_EXC_OFF0, C_EXC_OFF1,
  C_REF_AMP, C_REF_OMEGA, C_W_TRACK, C_W_COMFORT, C_W_CHATTER, C_W_EFFORT, C_FORCE_LIMIT, C_STROKE_LIMIT,
@@ -301,17 +301,18 @@ def _begin_block(W, C, action, info, knots1, lo, hi):
         cmd[i] = applied * scale
         t1[i] = W[W_T, i] + dt
 
-    # sweep excitation knots at the end of the period; the metrics scratch rows (W[r_buf:]) hold
-    # the phase and its rate until the metrics overwrite them. Branch-free loops with unsigned
-    # indices, so they vectorise.
+    # sweep excitation knots at the end of the period (at the episode's shifted time); the metrics
+    # scratch rows (W[r_buf:]) hold the phase and its rate until the metrics overwrite them.
+    # Branch-free loops with unsigned indices, so they vectorise.
     base = uint64(lo)
     m = hi - lo
     if exc_kind != EXC_EXTERNAL:
         phase = W[r_buf]
         rate = W[r_buf + 1]
+        shift = W[W_EXC_SHIFT]
         for j in range(m):
             i = base + uint64(j)
-            phase[i], rate[i] = sweep_phase_rate(t1[i], literal)
+            phase[i], rate[i] = sweep_phase_rate(t1[i] + shift[i], literal)
         for k in range(tracks):
             off = _track_offset(C, k)
             z = knots1[k]
@@ -357,14 +358,16 @@ def _end_block(truck, W, C, action, obs, info, noise, E, Z, lo, hi, state, knots
     ref_x = info[R_XHD]
     ref_v = W[W_REF_V]
     ref_a = W[W_REF_A]
+    ref_shift = W[W_REF_SHIFT]
     for j in range(m):
         i = base + uint64(j)
-        ref_x[i], ref_v[i], ref_a[i] = sine_reference(t1[i], ref_b, ref_w)
+        ref_x[i], ref_v[i], ref_a[i] = sine_reference(t1[i] + ref_shift[i], ref_b, ref_w)
     freq = info[R_FREQ]
     if C[C_HAS_FREQ] != 0.0:
+        exc_shift = W[W_EXC_SHIFT]
         for j in range(m):
             i = base + uint64(j)
-            freq[i] = sweep_frequency_scalar(t1[i])
+            freq[i] = sweep_frequency_scalar(t1[i] + exc_shift[i])
     else:
         for j in range(m):
             freq[base + uint64(j)] = 0.0
@@ -531,8 +534,9 @@ def _reset_env(truck, W, C, obs, info, noise, i, state, knots0, out):
     for k in range(N_INFO):
         info[k, i] = 0.0
     info[R_T, i] = t
-    info[R_XHD, i], W[W_REF_V, i], W[W_REF_A, i] = sine_reference(t, C[C_REF_AMP], C[C_REF_OMEGA])
-    info[R_FREQ, i] = sweep_frequency_scalar(t) if C[C_HAS_FREQ] != 0.0 else 0.0
+    info[R_XHD, i], W[W_REF_V, i], W[W_REF_A, i] = sine_reference(t + W[W_REF_SHIFT, i], C[C_REF_AMP],
+                                                                  C[C_REF_OMEGA])
+    info[R_FREQ, i] = sweep_frequency_scalar(t + W[W_EXC_SHIFT, i]) if C[C_HAS_FREQ] != 0.0 else 0.0
     u = uint64(i)  # the index type the step passes: one specialisation of both serves them
     _write_measurements(info, u, _measure(truck, u, state, out, knots0, 0.0, 0.0))
     W[W_TFRAC, i] = t / C[C_DURATION]
@@ -541,7 +545,7 @@ def _reset_env(truck, W, C, obs, info, noise, i, state, knots0, out):
 
 @kernel(inline="always", error_model="numpy")  # called once in each reset kernel
 def _start_knots(C, knots0, i, t):
-    """Env ``i``'s sweep knots ``(z, ż)`` at its start time ``t`` (s) into ``knots0``, by
+    """Env ``i``'s sweep knots ``(z, ż)`` at its (shifted) start time ``t`` (s) into ``knots0``, by
     :func:`_begin_block`'s ``road.sweep.sweep_knot`` (bit for bit its ``sample``), so a reset
     does not compile the Python-side sampler. Other excitations' knots are sampled by the shell."""
     exc_kind = int(C[C_EXC_KIND])
@@ -559,7 +563,7 @@ def _env_reset_truck(W, P, C, obs, info, noise, index):
     unilateral = C[C_TIRE_CONTACT] != 0.0
     for j in range(index.shape[0]):
         i = index[j]
-        _start_knots(C, knots0, i, W[W_T, i])
+        _start_knots(C, knots0, i, W[W_T, i] + W[W_EXC_SHIFT, i])
         # the model's outputs at the reset state (spool command 0), by the step's own right-hand side
         r = eval_one(params_of_one(P, i, unilateral), state[0, i], state[1, i], state[2, i], state[3, i],
                      state[4, i], state[5, i], state[6, i], state[7, i], state[8, i], state[9, i], state[10, i],
@@ -575,7 +579,7 @@ def _env_reset_seat_only(W, P, C, obs, info, noise, index):
     nonlinear = C[C_NONLINEAR] != 0.0
     for j in range(index.shape[0]):
         i = index[j]
-        _start_knots(C, knots0, i, W[W_T, i])
+        _start_knots(C, knots0, i, W[W_T, i] + W[W_EXC_SHIFT, i])
         # the seat acceleration at the reset state (actuator force 0), by the step's own law
         out[0, i] = _accel(P, i, state[0, i], state[1, i], knots0[0, i], knots0[1, i], 0.0, nonlinear)
         _reset_env(False, W, C, obs, info, noise, i, state, knots0, out)

@@ -245,6 +245,11 @@ class TaskConfig:
     tire_contact : truck tasks: ``"bilateral"`` (the chapter's tire law, which can pull on the
         road) or ``"unilateral"`` (a tire's contact load never goes below zero: it lifts off and
         lands again; docs/model.md, "Tire contact").
+    random_phase : draw per episode, from the episode's seed, a time shift of the reference and
+        one of the excitation (each evaluated at ``t + τ``; ``τ`` uniform over the range the
+        reference's and the excitation's ``episode_shift_range()`` give: a sine reference's period,
+        a sweep's 0.5 s frequency cycle, a bump's 0.5 s arrival spread), so no two seeds give the
+        same episode (the ``-v2`` tasks; docs/excitation.md, "Episode draws").
     """
 
     model: str = "truck"
@@ -269,6 +274,7 @@ class TaskConfig:
     t_reach: float = 1.0
     chattering_cutoff_hz: float = 20.0
     tire_contact: str = "bilateral"
+    random_phase: bool = False
 
     def __post_init__(self) -> None:
         # seat_env.road imports numba and scipy (most of a second): loaded when a config is first
@@ -304,7 +310,7 @@ class TaskConfig:
         if self.n_substeps is not None:
             put("n_substeps", _integer("n_substeps", self.n_substeps, 1, MAX_SUBSTEPS))
         put("action_delay", _integer("action_delay", self.action_delay, 0, self.n_steps))
-        for name in ("randomize", "terminate_on_end_stop"):
+        for name in ("randomize", "terminate_on_end_stop", "random_phase"):
             put(name, _boolean(name, getattr(self, name)))
         if not isinstance(self.params, ModelParams):
             raise ValueError(f"params: must be a seat_env.params.ModelParams, got {self.params!r}")
@@ -333,6 +339,9 @@ class TaskConfig:
         if self.model == "truck" and self.excitation == "sprung_sweep":
             raise ValueError("excitation: the truck model takes road inputs ('road_sweep', 'iso8608', 'bump'), "
                              f"got {self.excitation!r}")
+        if self.random_phase and self.excitation_kwargs.get("mode") == "literal":
+            raise ValueError("random_phase: the literal sweep (mode='literal') is a reproduction mode whose chirp "
+                             "depends on absolute time; draw phases with the integrated sweep")
         self._check_road()
 
     def _check_road(self) -> None:
@@ -412,12 +421,30 @@ TASK_DESCRIPTIONS: dict[str, str] = {
     "TruckSeatBump": "truck over a 5 cm bump (left track) at 10 m/s, isolation (reference 0), 5 s",
 }
 
+#: v2 (every task, the benchmark's protocol 2): every episode a new draw (``random_phase``: the
+#: reference's phase and the excitation's time shift drawn from the episode's seed), so no test
+#: episode is a training or selection episode; the road task inside the model's valid range
+#: (``tire_contact="unilateral"``: under the bilateral law its tires pull on the road for 63 % of
+#: an episode, docs/model.md "Tire contact"); the reward of ``V2_REWARDS``.
+_V2 = {"random_phase": True}
+#: The v2 reward per task (docs/protocol.md, "A reward that teaches").
+V2_REWARDS: dict[str, dict[str, Any]] = {
+    "PaperSeat": _LOG_REWARD,
+    "TruckSeat": _LOG_REWARD,
+    "TruckSeatRandom": _FORCE_CHATTER_REWARD,
+    "TruckSeatRoad": _FORCE_CHATTER_REWARD,
+    "TruckSeatBump": _FORCE_CHATTER_REWARD,
+}
+
 TASK_VERSIONS: dict[str, dict[int, dict[str, Any]]] = {
     "PaperSeat": {1: {"reward_weights": _LOG_REWARD}},
     "TruckSeat": {1: {"reward_weights": _LOG_REWARD}},
     "TruckSeatRandom": {1: {"reward_weights": _FORCE_CHATTER_REWARD}},
     "TruckSeatBump": {1: {"reward_weights": _FORCE_CHATTER_REWARD}},
 }
+for _task, _reward in V2_REWARDS.items():
+    TASK_VERSIONS.setdefault(_task, {})[2] = {**_V2, "reward_weights": _reward,
+                                               **({"tire_contact": "unilateral"} if _task == "TruckSeatRoad" else {})}
 
 
 def make_config(task: str, version: int = 0, **kwargs: Any) -> TaskConfig:

@@ -75,7 +75,7 @@ class SeatSimulation(ViewOwner):
     them (:class:`seat_env._views.ViewOwner`).
     """
 
-    _VIEWS = ("t", "steps", "prev_action", "floor_accel", "_noise_pos", "state", "knots", "_knots_end", "out",
+    _VIEWS = ("t", "steps", "prev_action", "floor_accel", "_noise_pos", "reference_shift", "excitation_shift", "state", "knots", "_knots_end", "out",
               "_comfort_state", "_chatter_state", "delay", "_E", "_Z", "_info_one", "obs_one", "_args_one",
               "_step_kernel", "_step_entry")
 
@@ -119,6 +119,9 @@ class SeatSimulation(ViewOwner):
         self._rng_road: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
         self._rng_param: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
         self._rng_noise: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
+        self._rng_phase: list[np.random.Generator] = [np.random.default_rng() for _ in range(n)]
+        # the time shifts random_phase draws (s): one per env, fixed over its episode
+        self._shift_ranges = (self.reference.episode_shift_range(), self.excitation.episode_shift_range())
         self._build_layout()
         vector_truck = config.model == "truck" and n >= SMALL_BATCH  # the vectorised physics kernel
         step = self._step_kernel
@@ -196,8 +199,9 @@ class SeatSimulation(ViewOwner):
         metrics' kernel arrays and the lean single-env path's views and arguments."""
         W = self.W
         rows = index(W_FIXED)
-        self.t, self.steps, self.prev_action, self.floor_accel, self._noise_pos = (
-            W[rows[k]] for k in ("t", "steps", "prev_action", "floor_accel", "noise_pos"))
+        self.t, self.steps, self.prev_action, self.floor_accel, self._noise_pos, self.reference_shift, \
+            self.excitation_shift = (W[rows[k]] for k in ("t", "steps", "prev_action", "floor_accel", "noise_pos",
+                                                         "reference_shift", "excitation_shift"))
         block = {name: W[a:b] for name, (a, b) in self._blocks.items()}
         self.state, self.knots, self._knots_end, self.out = (block[k] for k in ("state", "knots0", "knots1", "out"))
         self._comfort_state, self._chatter_state, self.delay = block["comfort"], block["chatter"], block["delay"]
@@ -213,16 +217,18 @@ class SeatSimulation(ViewOwner):
 
     # ------------------------------------------------------------------ seeding and reset
     def seed_env(self, i: int, seed: int | None) -> None:
-        """Give env ``i`` fresh road, parameter and noise streams from ``seed`` (None: OS entropy).
+        """Give env ``i`` fresh road, parameter, noise and phase streams from ``seed`` (None: OS entropy).
 
-        The three streams are independent children of one ``SeedSequence``, so turning noise
-        or randomisation on or off never changes the road an env sees.
+        The four streams are independent children of one ``SeedSequence`` (the first three as
+        before the phase stream was added), so turning noise, randomisation or random phases on
+        or off never changes the road an env sees.
         """
         ss = np.random.SeedSequence(seed)
-        road, param, noise = ss.spawn(3)
+        road, param, noise, phase = ss.spawn(4)
         self._rng_road[i] = np.random.default_rng(road)
         self._rng_param[i] = np.random.default_rng(param)
         self._rng_noise[i] = np.random.default_rng(noise)
+        self._rng_phase[i] = np.random.default_rng(phase)
 
     def reset_envs(self, index: np.ndarray) -> None:
         """Start a new episode in the envs ``index`` (integer array) with their current streams."""
@@ -235,6 +241,10 @@ class SeatSimulation(ViewOwner):
                 self.true_params[i] = p
                 self.params[:, i] = pack_truck(p) if self.truck else pack_seat_only(p.seat)
             self.excitation.resample(i, self._rng_road[i])
+            if cfg.random_phase:
+                (r_lo, r_hi), (e_lo, e_hi) = self._shift_ranges
+                self.reference_shift[i] = self._rng_phase[i].uniform(r_lo, r_hi)
+                self.excitation_shift[i] = self._rng_phase[i].uniform(e_lo, e_hi)
             if self._noise_std is not None:
                 self._refill_noise(i)
         self.state[:, index] = 0.0
@@ -251,7 +261,8 @@ class SeatSimulation(ViewOwner):
         mask[index] = True
         self.metrics.reset(mask)
         if self._external_excitation:  # a sweep's start knots come from the reset kernel (observe_reset)
-            self._knots_at(self.t, out=self.knots)  # every env's start knots (times unchanged elsewhere)
+            # every env's start knots (times unchanged elsewhere)
+            self._knots_at(self.t + self.excitation_shift if cfg.random_phase else self.t, out=self.knots)
 
     def _knots_at(self, t: np.ndarray, out: np.ndarray) -> np.ndarray:
         z, zd = self.excitation.sample(t)
@@ -320,7 +331,10 @@ class SeatSimulation(ViewOwner):
 
     def _sample_external(self) -> None:
         """Knots at the end of the period of an excitation the fused step does not evaluate."""
-        self.excitation.sample_into(self.t + self.dt, self._knots_end)
+        t = self.t + self.dt
+        if self.config.random_phase:
+            t += self.excitation_shift
+        self.excitation.sample_into(t, self._knots_end)
 
     def step_arrays(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Advance every env one control period; returns ``(info, clipped)``.

@@ -2,7 +2,7 @@
 
 >>> from seat_env.envs.ids import parse_env_id
 >>> parse_env_id("TruckSeat")  # a bare name: the newest registered version
-('SeatEnv/TruckSeat-v1', 'TruckSeat')
+('SeatEnv/TruckSeat-v2', 'TruckSeat')
 >>> parse_env_id("seat_env:SeatEnv/PaperSeat-v0")
 ('SeatEnv/PaperSeat-v0', 'PaperSeat')
 """

@@ -347,7 +347,7 @@ class FrameRenderer:
         if self._truck is not bool(sim.truck):
             self._build(bool(sim.truck))
         t = float(sim.t[i])
-        x_hd = float(sim.reference.sample(np.array([t]))[0][0])
+        x_hd = float(sim.reference.sample(np.array([t + sim.reference_shift[i]]))[0][0])
         x_h = float(sim.state[4 if sim.truck else 0, i])
         if sim.truck:
             force = float(sim.out[_FORCE, i])

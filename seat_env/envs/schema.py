@@ -107,8 +107,11 @@ def info_dict_builder(vector: bool = False) -> Callable[..., dict[str, Any]]:
 # ---------------------------------------------------------------------- W rows
 #: Fixed rows of ``W`` (one per env each): the time at the start of the period (s), steps taken,
 #: the previous action, the floor acceleration (m/s²), the position in the pre-drawn noise, the
-#: reference's rate (m/s) and acceleration (m/s²) and the episode time over its duration.
-W_FIXED = ("t", "steps", "prev_action", "floor_accel", "noise_pos", "ref_vel", "ref_accel", "time_fraction")
+#: reference's rate (m/s) and acceleration (m/s²), the episode time over its duration, and the
+#: episode's time shifts (s) of the reference and of the excitation (``random_phase``: both are
+#: evaluated at ``t + shift``; 0 otherwise).
+W_FIXED = ("t", "steps", "prev_action", "floor_accel", "noise_pos", "ref_vel", "ref_accel", "time_fraction",
+           "reference_shift", "excitation_shift")
 #: Variable-size blocks of ``W``, in order after the fixed rows: the model state, the excitation
 #: knots at the start and at the end of the period (road displacement rows, then their rates),
 #: the physics kernel's outputs, the reward's comfort-filter state, the reward's chattering

@@ -113,6 +113,15 @@ class Excitation:
         """
         return None
 
+    def episode_shift_range(self) -> tuple[float, float]:
+        """``(lo, hi)`` s: the range of the time shift ``τ`` an episode draws under
+        ``random_phase=True`` (the excitation is then evaluated at ``t + τ``, ``τ ~ U[lo, hi)``).
+
+        ``(0, 0)`` here: an excitation that draws its own signal per episode (:meth:`resample`)
+        needs no shift; the sweeps and the bump override it (docs/excitation.md, "Episode draws").
+        """
+        return 0.0, 0.0
+
     def resample(self, index: int, rng: np.random.Generator) -> None:
         """Deterministic excitation: nothing to draw (``index`` is still range-checked)."""
         self._check_index(index)
@@ -141,3 +150,8 @@ class Reference:
     def kernel_spec(self) -> tuple[float, float]:  # pragma: no cover
         """``(B, ω_d)`` of ``x_hd = B sin(ω_d t)`` for compiled callers (every reference has one)."""
         raise NotImplementedError
+
+    def episode_shift_range(self) -> tuple[float, float]:
+        """``(lo, hi)`` s: the range of the time shift ``τ`` an episode draws under
+        ``random_phase=True`` (the reference is then ``x_hd(t + τ)``); ``(0, 0)`` unless overridden."""
+        return 0.0, 0.0

@@ -12,6 +12,8 @@ from ._base import Excitation, as_time, check_finite, check_nonnegative, check_p
 __all__ = ["Bump"]
 
 _TRACKS = ("both", "left", "right")
+#: How late (s) a ``random_phase`` episode's bump may arrive after ``t_start``.
+ARRIVAL_SPREAD_S = 0.5
 
 
 @kernel(python=True, nrt=False)  # allocates nothing: its arrays need no NRT records (seat_env._jit.kernel)
@@ -77,6 +79,12 @@ class Bump(Excitation):
             raise ValueError(f"tracks must be one of {_TRACKS}, got {tracks!r}")
         self.tracks = tracks
         self._mask = (float(tracks in ("both", "left")), float(tracks in ("both", "right")))  # left, right
+
+    def episode_shift_range(self) -> tuple[float, float]:
+        """``(−ARRIVAL_SPREAD_S, 0)`` = (−0.5, 0] s: the bump arrives 0–0.5 s after ``t_start``,
+        a spread of several of the body's 1–2 Hz periods that keeps its response inside the
+        episode (the default 5 s task: arrival by 1.5 s, ≥ 3.5 s to settle)."""
+        return -ARRIVAL_SPREAD_S, 0.0
 
     @property
     def duration(self) -> float:

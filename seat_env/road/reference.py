@@ -53,6 +53,11 @@ class SineReference(Reference):
         """``(B, ω_d)`` for compiled callers."""
         return self.amplitude, self.omega
 
+    def episode_shift_range(self) -> tuple[float, float]:
+        """``(0, 2π/|ω_d|)`` s: one period, so the drawn phase ``ω_d τ`` is uniform on ``[0, 2π)``
+        (``(0, 0)`` for ``ω_d = 0``)."""
+        return 0.0, (2.0 * np.pi / abs(self.omega) if self.omega != 0.0 else 0.0)
+
     def __repr__(self) -> str:
         return f"SineReference(amplitude={self.amplitude!r}, omega={self.omega!r})"
 

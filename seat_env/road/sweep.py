@@ -27,6 +27,7 @@ __all__ = [
     "sweep_phase",
     "SprungMassSweep",
     "RoadSweep",
+    "SWEEP_CYCLE_S",
 ]
 
 # Chapter section 4.2: ω = 2π(F0 + |F1 sin 2π t / T0|), F0 = 0.1 Hz, F1 = 9.9 Hz, T0 = 1 s.
@@ -35,6 +36,9 @@ _F1_HZ = 9.9
 _TWO_PI = 2.0 * np.pi
 
 _MODES = ("integrated", "literal")
+#: Period of the sweep's frequency cycle ``|sin 2πt|`` (s): the episode time shift of
+#: ``random_phase=True`` is drawn over one cycle, so an episode may start anywhere in it.
+SWEEP_CYCLE_S = 0.5
 _NO_OFFSET = np.zeros(1)
 
 
@@ -214,6 +218,13 @@ class _SweepBase(Excitation):
     def kernel_spec(self) -> tuple[int, float, np.ndarray]:
         """``(kind, amplitude, offsets)`` for compiled callers: kind 1 integrated, 2 literal."""
         return (2 if self.mode == "literal" else 1), self.amplitude, self._offsets
+
+    def episode_shift_range(self) -> tuple[float, float]:
+        """``(0, SWEEP_CYCLE_S)`` = (0, 0.5) s in ``mode="integrated"``: one frequency cycle, so the
+        episode starts anywhere in it, and the carrier's start phase ``Φ(τ)`` spans 0 to
+        ``Φ(0.5 s) ≈ 3.2`` turns. The literal mode's chirp depends on absolute time: no shift
+        (``TaskConfig`` refuses ``random_phase`` with it)."""
+        return 0.0, (SWEEP_CYCLE_S if self.mode == "integrated" else 0.0)
 
     def instantaneous_frequency_hz(self, t: np.ndarray) -> np.ndarray:
         """True instantaneous frequency of the signal, ``(dphase/dt)/2π`` [Hz]."""

@@ -37,6 +37,24 @@ SeatEnv/PaperSeat-v1:
   ent_coef: 0.0
   use_sde: true
   sde_sample_freq: 4
+SeatEnv/PaperSeat-v2:
+  n_envs: 16
+  n_timesteps: 500000.0
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -1.0
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  clip_range: 0.2
+  ent_coef: 0.0
+  use_sde: true
+  sde_sample_freq: 4
 SeatEnv/TruckSeat-v0:
   n_envs: 16
   n_timesteps: 1000000.0
@@ -56,6 +74,24 @@ SeatEnv/TruckSeat-v0:
   use_sde: true
   sde_sample_freq: 4
 SeatEnv/TruckSeat-v1:
+  n_envs: 16
+  n_timesteps: 1000000.0
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -1.0
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  clip_range: 0.2
+  ent_coef: 0.0
+  use_sde: true
+  sde_sample_freq: 4
+SeatEnv/TruckSeat-v2:
   n_envs: 16
   n_timesteps: 1000000.0
   policy: MlpPolicy
@@ -109,7 +145,43 @@ SeatEnv/TruckSeatRandom-v1:
   ent_coef: 0.0
   use_sde: true
   sde_sample_freq: 4
+SeatEnv/TruckSeatRandom-v2:
+  n_envs: 16
+  n_timesteps: 1000000.0
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -1.0
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  clip_range: 0.2
+  ent_coef: 0.0
+  use_sde: true
+  sde_sample_freq: 4
 SeatEnv/TruckSeatRoad-v0:
+  n_envs: 16
+  n_timesteps: 1000000.0
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -1.0
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  clip_range: 0.2
+  ent_coef: 0.0
+  use_sde: true
+  sde_sample_freq: 4
+SeatEnv/TruckSeatRoad-v2:
   n_envs: 16
   n_timesteps: 1000000.0
   policy: MlpPolicy
@@ -146,6 +218,24 @@ SeatEnv/TruckSeatBump-v0:
   use_sde: true
   sde_sample_freq: 4
 SeatEnv/TruckSeatBump-v1:
+  n_envs: 16
+  n_timesteps: 1000000.0
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -1.0
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  clip_range: 0.2
+  ent_coef: 0.0
+  use_sde: true
+  sde_sample_freq: 4
+SeatEnv/TruckSeatBump-v2:
   n_envs: 16
   n_timesteps: 1000000.0
   policy: MlpPolicy

@@ -37,6 +37,24 @@ SeatEnv/PaperSeat-v1:
   train_freq: 4
   gradient_steps: 4
   ent_coef: auto
+SeatEnv/PaperSeat-v2:
+  n_envs: 4
+  n_timesteps: 200000.0
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  vec_env_wrapper:
+  - train.residual.DecimationVecEnv: {k: 5}
+  policy_kwargs:
+    net_arch: [256, 256]
+  learning_rate: 0.001
+  buffer_size: 200000
+  batch_size: 256
+  gamma: 0.98
+  tau: 0.005
+  learning_starts: 5000
+  train_freq: 4
+  gradient_steps: 4
+  ent_coef: auto
 SeatEnv/TruckSeat-v0:
   n_envs: 4
   n_timesteps: 200000.0
@@ -56,6 +74,24 @@ SeatEnv/TruckSeat-v0:
   gradient_steps: 4
   ent_coef: auto
 SeatEnv/TruckSeat-v1:
+  n_envs: 4
+  n_timesteps: 200000.0
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  vec_env_wrapper:
+  - train.residual.DecimationVecEnv: {k: 5}
+  policy_kwargs:
+    net_arch: [256, 256]
+  learning_rate: 0.001
+  buffer_size: 200000
+  batch_size: 256
+  gamma: 0.98
+  tau: 0.005
+  learning_starts: 5000
+  train_freq: 4
+  gradient_steps: 4
+  ent_coef: auto
+SeatEnv/TruckSeat-v2:
   n_envs: 4
   n_timesteps: 200000.0
   policy: MlpPolicy
@@ -109,7 +145,43 @@ SeatEnv/TruckSeatRandom-v1:
   train_freq: 4
   gradient_steps: 4
   ent_coef: auto
+SeatEnv/TruckSeatRandom-v2:
+  n_envs: 4
+  n_timesteps: 200000.0
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  vec_env_wrapper:
+  - train.residual.DecimationVecEnv: {k: 5}
+  policy_kwargs:
+    net_arch: [256, 256]
+  learning_rate: 0.001
+  buffer_size: 200000
+  batch_size: 256
+  gamma: 0.98
+  tau: 0.005
+  learning_starts: 5000
+  train_freq: 4
+  gradient_steps: 4
+  ent_coef: auto
 SeatEnv/TruckSeatRoad-v0:
+  n_envs: 4
+  n_timesteps: 200000.0
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  vec_env_wrapper:
+  - train.residual.DecimationVecEnv: {k: 5}
+  policy_kwargs:
+    net_arch: [256, 256]
+  learning_rate: 0.001
+  buffer_size: 200000
+  batch_size: 256
+  gamma: 0.98
+  tau: 0.005
+  learning_starts: 5000
+  train_freq: 4
+  gradient_steps: 4
+  ent_coef: auto
+SeatEnv/TruckSeatRoad-v2:
   n_envs: 4
   n_timesteps: 200000.0
   policy: MlpPolicy
@@ -146,6 +218,24 @@ SeatEnv/TruckSeatBump-v0:
   gradient_steps: 4
   ent_coef: auto
 SeatEnv/TruckSeatBump-v1:
+  n_envs: 4
+  n_timesteps: 200000.0
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  vec_env_wrapper:
+  - train.residual.DecimationVecEnv: {k: 5}
+  policy_kwargs:
+    net_arch: [256, 256]
+  learning_rate: 0.001
+  buffer_size: 200000
+  batch_size: 256
+  gamma: 0.98
+  tau: 0.005
+  learning_starts: 5000
+  train_freq: 4
+  gradient_steps: 4
+  ent_coef: auto
+SeatEnv/TruckSeatBump-v2:
   n_envs: 4
   n_timesteps: 200000.0
   policy: MlpPolicy
