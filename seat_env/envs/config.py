@@ -24,7 +24,7 @@ import numpy as np
 
 from ..params import ModelParams
 
-__all__ = ["TaskConfig", "TASK_DEFAULTS", "TASK_VERSIONS", "TASK_DESCRIPTIONS", "RewardWeights", "SensorNoise", "make_config", "MAX_REWARD_WEIGHT",
+__all__ = ["TaskConfig", "TASK_DEFAULTS", "TASK_VERSIONS", "V2_REWARDS", "TASK_DESCRIPTIONS", "RewardWeights", "SensorNoise", "make_config", "MAX_REWARD_WEIGHT",
            "CHATTERING_SIGNALS", "MAX_SUBSTEPS", "MAX_CONTROL_PERIOD", "MAX_EPISODE_DURATION"]
 
 #: What the reward's chattering term may see (``RewardWeights.chattering_signal``).
@@ -403,6 +403,44 @@ _LOG_REWARD = {"form": "log", "tracking": 0.1, "comfort": 0.1, "chattering": 0.8
 _FORCE_CHATTER_REWARD = {"form": "log", "chattering_signal": "force", "tracking": 0.01, "comfort": 0.005,
                          "chattering": 1.0, "effort": 3.2, "tracking_floor": 3e-6, "chattering_floor": 0.04,
                          "effort_floor": 0.4}
+#: The rewards of the coming ``-v2`` tasks (not registered here): per task, ``RewardWeights`` fields
+#: that both *teach* and *rank* (``train/reward_design.py``, docs/protocol.md "Reward alignment"):
+#: tracking like ``smc_qft`` instead of ``passive`` gains more return than exploring around the
+#: passive seat with N(0, 0.05²) action noise costs, and the mean return orders the reference
+#: controllers and the policies near ``smc_qft`` (gains scaled 0.5–2×, small action noise, blends
+#: with passive) like the v2 score (Spearman ≥ 0.9). The v1 rewards fail the first: their
+#: chattering term makes the noise cost 1.3–7× the tracking gain (0.03–0.76 gain / noise loss).
+#: Chosen on the validation cells and seeds (a grid over the floors and the weight ratios,
+#: ``train.reward_design``; TruckSeatRandom 16, TruckSeatRoad 4 episodes per cell) as, per task:
+#:
+#: * PaperSeat: log costs with the tracking floor at 30 µm, the comfort floor at 1 m/s² weighing
+#:   10× tracking, the action increment (floor 10⁻³) as much as tracking and the force (floor
+#:   30 %) 30×: gain / noise loss 25 290 / 8 141 = 3.1, Spearman 0.996 (references), 0.991 (near).
+#: * TruckSeat: ln(1 + (e/2 cm)²) at half the weight of ln(1 + (F_hp/F_max/0.01)²), the
+#:   chattering-energy metric's high-passed force: 6 024 / 3 364 = 1.8, Spearman 0.968, 0.977.
+#: * TruckSeatRandom: ln(1 + (e/1 cm)²) + ln(1 + (F_hp/F_max/0.01)²): 22 844 / 4 666 = 4.9,
+#:   Spearman 0.996, 0.998.
+#: * TruckSeatRoad (``tire_contact="unilateral"``): 0.1 ln(1 + (x_h/3 mm)²) + ln(1 + (F_hp/F_max/0.1)²):
+#:   gain 3 112, the noise costs nothing (−26: the road's own force above 20 Hz hides it),
+#:   Spearman 0.982, 0.970.
+#: * TruckSeatBump: 0.1 ln(1 + (x_h/1 cm)²) + (F_hp/F_max)² + 0.01 (F/F_max)² (floors of 100 %:
+#:   quadratic, energies like the score's): 61.2 / 57.7 = 1.06, Spearman 0.971, 0.965. The margin is
+#:   thin by physics: the noise makes the passive seat drift (RMS 6.7 mm against 4.7 mm), so any
+#:   tracking term near the score's RMS loses about what tracking like smc_qft (0.64 mm) gains.
+V2_REWARDS: dict[str, dict[str, Any]] = {
+    "PaperSeat": {"form": "log", "chattering_signal": "action", "tracking": 0.1, "tracking_floor": 3e-5,
+                  "comfort": 1.0, "comfort_floor": 1.0, "chattering": 0.1, "chattering_floor": 1e-3,
+                  "effort": 3.0, "effort_floor": 0.3},
+    "TruckSeat": {"form": "log", "chattering_signal": "force", "tracking": 0.5, "tracking_floor": 0.02,
+                  "comfort": 0.0, "chattering": 1.0, "chattering_floor": 0.01, "effort": 0.0},
+    "TruckSeatRandom": {"form": "log", "chattering_signal": "force", "tracking": 1.0, "tracking_floor": 0.01,
+                        "comfort": 0.0, "chattering": 1.0, "chattering_floor": 0.01, "effort": 0.0},
+    "TruckSeatRoad": {"form": "log", "chattering_signal": "force", "tracking": 0.1, "tracking_floor": 0.003,
+                      "comfort": 0.0, "chattering": 1.0, "chattering_floor": 0.1, "effort": 0.0},
+    "TruckSeatBump": {"form": "log", "chattering_signal": "force", "tracking": 0.1, "tracking_floor": 0.01,
+                      "comfort": 0.0, "chattering": 1.0, "chattering_floor": 1.0, "effort": 0.01,
+                      "effort_floor": 1.0},
+}
 #: What each task is, in a line (the tables of the README and docs/environments.md).
 TASK_DESCRIPTIONS: dict[str, str] = {
     "PaperSeat": "seat-only model (chapter sec. 4.3), ideal force actuator, prescribed floor sweep, track 0.05 sin(pi t)",
