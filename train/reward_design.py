@@ -19,10 +19,14 @@ of a cell in one vector env) and keeps each step's squared reward signals, so th
 (``check_offline`` compares it with the env's); :func:`measure` is the two checks from a
 recording.
 
->>> from train.reward_design import measure, record, CHECK_POLICIES        # doctest: +SKIP
->>> rec = record("TruckSeat", CHECK_POLICIES)                              # doctest: +SKIP
->>> measure(rec, V2_REWARDS["TruckSeat"])                                  # doctest: +SKIP
-{'gain': ..., 'noise_loss': ..., 'ratio': ..., 'spearman_reference': ..., 'spearman_near': ...}
+Example (minutes on two cores)::
+
+    from seat_env.envs.config import V2_REWARDS
+    from train.reward_design import CHECK_POLICIES, measure, record
+    rec = record("TruckSeat", CHECK_POLICIES)        # the validation cells, signals kept
+    measure(rec, V2_REWARDS["TruckSeat"])           # any candidate weights, from the signals
+    # {'gain': ..., 'noise_loss': ..., 'ratio': ..., 'teaches': True, 'spearman_reference': ...,
+    #  'spearman_near': ..., 'returns': {...}, 'scores': {...}}
 
 ``python -m train.reward_design [--tasks ...] [--episodes N]`` prints the table of the chosen
 rewards (``seat_env.envs.config.V2_REWARDS``).
