@@ -42,26 +42,19 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from seat_env.benchmark import (NO_CONTROL, REFERENCE, SCORE_METRICS, cells, seeds, task_name,
+from seat_env.benchmark import (NO_CONTROL, REFERENCE, SCORE_METRICS, cells, seeds, task_id, task_name,
                                 task_score_v2)
+from seat_env.envs import MAX_COST
 
-__all__ = ["Spec", "TEACH_SIGMA", "REFERENCE_POLICIES", "NEAR_POLICIES", "CHECK_POLICIES", "TASK_ENV_KWARGS",
+__all__ = ["Spec", "TEACH_SIGMA", "REFERENCE_POLICIES", "NEAR_POLICIES", "CHECK_POLICIES",
            "Recording", "record", "offline_returns", "measure", "check_offline", "main"]
 
 #: Standard deviation of the exploration noise of the teach check (fraction of the action range).
 TEACH_SIGMA = 0.05
-#: Options of the ``-v2`` tasks that change the dynamics from the ``-v1`` ids (the road task's tires lift off).
-TASK_ENV_KWARGS: dict[str, dict[str, Any]] = {"TruckSeatRoad": {"tire_contact": "unilateral"}}
-#: The ids whose dynamics the v2 tasks keep (the reward is given as ``reward_weights``).
-_BASE_IDS = {"PaperSeat": "SeatEnv/PaperSeat-v1", "TruckSeat": "SeatEnv/TruckSeat-v1",
-             "TruckSeatRandom": "SeatEnv/TruckSeatRandom-v1", "TruckSeatRoad": "SeatEnv/TruckSeatRoad-v0",
-             "TruckSeatBump": "SeatEnv/TruckSeatBump-v1"}
 #: Recording weights: the exp form with unit weights makes the cost rows the squared signals
 #: ``(e/0.01)², a_wk², (F_hp/F_max)², (F/F_max)²`` (the action increment is computed here).
 _RECORD_WEIGHTS = {"form": "exp", "tracking": 1.0, "comfort": 1.0, "chattering": 1.0, "effort": 1.0,
                    "chattering_signal": "force"}
-#: The per-step cost cap of the reward (``seat_env.envs._shell.MAX_COST``).
-_MAX_COST = 80.0
 
 
 @dataclass(frozen=True)
@@ -227,8 +220,8 @@ def record(task: str, specs: Sequence[Spec] = CHECK_POLICIES, split: str = "vali
     from seat_env.benchmark import EPISODES
 
     name = task_name(task)
-    env_id = _BASE_IDS[name]
-    extra = {**TASK_ENV_KWARGS.get(name, {}), **dict(env_kwargs or {})}
+    env_id = task_id(name)  # the official (-v2) id: its dynamics and episode draws; the reward is ``use``
+    extra = dict(env_kwargs or {})
     eps = EPISODES[name] if episodes is None else int(episodes)
     use = dict(_RECORD_WEIGHTS) if weights is None else {**_full_weights(weights)}
     out = Recording(task=name, n_steps=0, labels=[], cell=[], steps=np.zeros(0, np.int64),
@@ -280,14 +273,14 @@ def offline_returns(rec: Recording, weights: Mapping[str, Any]) -> np.ndarray:
     else:
         cost = (w["tracking"] * s["e2"] / 1e-4 + w["comfort"] * s["a2"] + w["chattering"] * ch
                 + w["effort"] * s["f2"])
-    cost = np.minimum(cost, _MAX_COST)
+    cost = np.minimum(cost, MAX_COST)
     steps = np.arange(1, rec.n_steps + 1)[:, None]
     live = steps <= rec.steps[None, :]
     if w["form"] == "log":
         r = np.where(live, -cost, 0.0)
         last = np.clip(rec.steps - 1, 0, rec.n_steps - 1)
         cols = np.arange(r.shape[1])
-        pen = -_MAX_COST * (rec.n_steps - rec.steps + 1.0)
+        pen = -MAX_COST * (rec.n_steps - rec.steps + 1.0)
         r[last, cols] = np.where(rec.terminated, pen, r[last, cols])
     else:
         from seat_env.envs.core import TERMINATION_PENALTY

@@ -6,12 +6,12 @@ from .config import TASK_DEFAULTS, TASK_VERSIONS, RewardWeights, SensorNoise, Ta
 from .ids import parse_env_id
 
 __all__ = ["SeatEnv", "SeatVectorEnv", "SeatSimulation", "TaskConfig", "RewardWeights", "SensorNoise",
-           "TASK_DEFAULTS", "TASK_VERSIONS", "make_config", "observation_table", "TERMINATION_PENALTY", "INFO_KEYS",
+           "TASK_DEFAULTS", "TASK_VERSIONS", "make_config", "observation_table", "TERMINATION_PENALTY", "MAX_COST", "INFO_KEYS",
            "TASK_IDS", "REGISTERED_IDS", "register_envs", "parse_env_id", "unbatch_info"]
 
 # The simulation modules import numba and scipy (about a second): they load on first use, so
 # ``import seat_env`` (registration) stays fast. Gymnasium imports them through the entry points.
-_LAZY = {"SeatSimulation": "core", "TERMINATION_PENALTY": "core", "observation_table": "core",
+_LAZY = {"SeatSimulation": "core", "TERMINATION_PENALTY": "core", "MAX_COST": "core", "observation_table": "core",
          "SeatEnv": "seat_env", "INFO_KEYS": "seat_env", "SeatVectorEnv": "vector",
          "unbatch_info": "vector"}
 

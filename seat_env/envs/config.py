@@ -412,8 +412,8 @@ _LOG_REWARD = {"form": "log", "tracking": 0.1, "comfort": 0.1, "chattering": 0.8
 _FORCE_CHATTER_REWARD = {"form": "log", "chattering_signal": "force", "tracking": 0.01, "comfort": 0.005,
                          "chattering": 1.0, "effort": 3.2, "tracking_floor": 3e-6, "chattering_floor": 0.04,
                          "effort_floor": 0.4}
-#: The rewards of the coming ``-v2`` tasks (not registered here): per task, ``RewardWeights`` fields
-#: that both *teach* and *rank* (``train/reward_design.py``, docs/protocol.md "Reward alignment"):
+#: The rewards of the ``-v2`` tasks: per task, ``RewardWeights`` fields that both *teach* and *rank*
+#: (``train/reward_design.py``, docs/protocol.md "Reward"):
 #: tracking like ``smc_qft`` instead of ``passive`` gains more return than exploring around the
 #: passive seat with N(0, 0.05²) action noise costs, and the mean return orders the reference
 #: controllers and the policies near ``smc_qft`` (gains scaled 0.5–2×, small action noise, blends
@@ -465,14 +465,6 @@ TASK_DESCRIPTIONS: dict[str, str] = {
 #: (``tire_contact="unilateral"``: under the bilateral law its tires pull on the road for 63 % of
 #: an episode, docs/model.md "Tire contact"); the reward of ``V2_REWARDS``.
 _V2 = {"random_phase": True}
-#: The v2 reward per task (docs/protocol.md, "A reward that teaches").
-V2_REWARDS: dict[str, dict[str, Any]] = {
-    "PaperSeat": _LOG_REWARD,
-    "TruckSeat": _LOG_REWARD,
-    "TruckSeatRandom": _FORCE_CHATTER_REWARD,
-    "TruckSeatRoad": _FORCE_CHATTER_REWARD,
-    "TruckSeatBump": _FORCE_CHATTER_REWARD,
-}
 
 TASK_VERSIONS: dict[str, dict[int, dict[str, Any]]] = {
     "PaperSeat": {1: {"reward_weights": _LOG_REWARD}},
