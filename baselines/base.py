@@ -14,6 +14,7 @@ from typing import Any, Mapping, Protocol, runtime_checkable
 import numpy as np
 
 from seat_env.envs import unbatch_info
+from seat_env.wrappers import Signals  # the observation decoder, shared with seat_env's force loop
 
 __all__ = ["Policy", "BaselinePolicy", "Signals"]
 
@@ -26,25 +27,6 @@ class Policy(Protocol):
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
-
-
-class Signals:
-    """Physical signals decoded from a (batched) observation with the published scales."""
-
-    def __init__(self, obs: np.ndarray, index: Mapping[str, int], scales: np.ndarray):
-        self._obs = obs
-        self._index = index
-        self._scales = scales
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        try:
-            k = self._index[name]
-        except KeyError:
-            raise AttributeError(f"the observation has no entry {name!r}") from None
-        return self._obs[:, k].astype(np.float64) * self._scales[k]
-
-    def has(self, name: str) -> bool:
-        return name in self._index
 
 
 class BaselinePolicy:

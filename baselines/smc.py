@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from .base import BaselinePolicy, Signals
-from .force_loop import ForceToAction
+from .force_loop import PRESSURE_BANDWIDTH, SPOOL_BANDWIDTH, ForceToAction
 
 __all__ = ["SeatModelEstimate", "SMC", "SMCQFT", "SMCSat"]
 
@@ -110,7 +110,7 @@ class SeatModelEstimate:
 
 class _SMCBase(BaselinePolicy):
     def __init__(self, lam: float = 20.0, eta: float = 0.1, x_s_estimate: str = "measured",
-                 pressure_bandwidth: float = 300.0, spool_bandwidth: float = 300.0):
+                 pressure_bandwidth: float = PRESSURE_BANDWIDTH, spool_bandwidth: float = SPOOL_BANDWIDTH):
         super().__init__()
         for name, v in (("lam", lam), ("eta", eta)):
             if not (math.isfinite(v) and v > 0):

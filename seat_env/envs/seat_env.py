@@ -95,8 +95,13 @@ class SeatEnv(IndependentCopy, gym.Env):
         self._step_count = 0
         if self.render_mode == "rgb_array_list":
             self._frames = [self._draw()]
-        info = {"nominal_params": self.sim.nominal_params(), "true_params": self.sim.true_params[0].as_dict()}
+        info = {"nominal_params": self.nominal_params(), "true_params": self.sim.true_params[0].as_dict()}
         return obs, info
+
+    def nominal_params(self) -> dict[str, Any]:
+        """What a real controller may know (the reset info's ``nominal_params``): nominal values, bounds,
+        the control period (s) and the observation's names and scales; never the true parameters."""
+        return self.sim.nominal_params()
 
     def step(self, action):
         sim = self.sim

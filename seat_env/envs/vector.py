@@ -127,6 +127,10 @@ class SeatVectorEnv(IndependentCopy, VectorEnv):
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._seeded = False
 
+    def nominal_params(self) -> dict[str, Any]:
+        """Env 0's reset info ``nominal_params`` as one dict (the nominal values are the same in every env)."""
+        return self.sim.nominal_params()
+
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
         if options:
             raise ValueError(f"reset options are not supported, got {sorted(options)}")
