@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-MODULES = ["seat_env.benchmark", "seat_env.envs.ids", "seat_env.metrics", "seat_env.metrics.weighting", "baselines", "train.protocol",
+MODULES = ["seat_env.benchmark", "seat_env.envs.ids", "seat_env.metrics", "seat_env.metrics.weighting", "seat_env.wrappers",
+           "baselines", "train.protocol",
            "train.agents", "train.evaluate", "train.overrides"]
 
 

@@ -1,4 +1,6 @@
-"""Train PPO / SAC / TD3 agents on the seat tasks (``seat-env train``; see docs/training.md).
+"""Train agents on the seat tasks (``seat-env train``; see docs/training.md): SB3's PPO / SAC / TD3,
+sb3-contrib's TQC and RecurrentPPO (extra ``contrib``), SBX's SAC / TD3 / TQC / CrossQ on JAX
+(extra ``sbx``; :data:`ALGO_SOURCES`).
 
 ::
 
@@ -66,9 +68,27 @@ from .overrides import apply_overrides, parse_overrides
 __all__ = ["train", "main", "DEFAULTS", "load_config", "merge_config", "apply_overrides", "parse_overrides",
            "default_config_path", "build_vec_env", "latest_checkpoint", "checkpoints", "baseline_reference",
            "TRAIN_SEED_STRIDE", "EVAL_SEED_MIN", "EVAL_SEED_MAX", "WALL_TIME_LEDGER", "ADDED_KEYS",
-           "source_revision"]
+           "source_revision", "ALGOS", "ALGO_SOURCES", "ON_POLICY", "JAX_ALGOS", "MissingExtraError"]
 
-ALGOS = ("ppo", "sac", "td3")
+#: The algorithms of ``seat-env train``: ``{name: (module, class, extra)}``, the class imported from
+#: the module, which the ``seat_env[extra]`` install provides. ``sbx_*`` are SBX's JAX versions
+#: (same SB3 interface, jit-compiled updates); ``tqc`` and ``recurrent_ppo`` are sb3-contrib's.
+ALGO_SOURCES: dict[str, tuple[str, str, str]] = {
+    "ppo": ("stable_baselines3", "PPO", "learn"),
+    "sac": ("stable_baselines3", "SAC", "learn"),
+    "td3": ("stable_baselines3", "TD3", "learn"),
+    "tqc": ("sb3_contrib", "TQC", "contrib"),
+    "recurrent_ppo": ("sb3_contrib", "RecurrentPPO", "contrib"),
+    "sbx_sac": ("sbx", "SAC", "sbx"),
+    "sbx_td3": ("sbx", "TD3", "sbx"),
+    "sbx_tqc": ("sbx", "TQC", "sbx"),
+    "sbx_crossq": ("sbx", "CrossQ", "sbx"),
+}
+ALGOS = tuple(ALGO_SOURCES)
+#: On-policy algorithms: no replay buffer, no action noise.
+ON_POLICY = ("ppo", "recurrent_ppo")
+#: Algorithms on JAX (SBX): flax activations, no torch-only options (zero_init).
+JAX_ALGOS = tuple(a for a, (module, _, _) in ALGO_SOURCES.items() if module == "sbx")
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 #: Training env ``i`` of seed ``s`` starts from ``TRAIN_SEED_STRIDE·s + i`` (the benchmark's seed table).
 TRAIN_SEED_STRIDE = benchmark.TRAIN_SEED_STRIDE
@@ -236,10 +256,36 @@ def baseline_reference(env_id: str, env_kwargs: Mapping[str, Any], seed: int, ep
 
 
 # --------------------------------------------------------------------------- model
-def _algo_class(algo: str):
-    import stable_baselines3 as sb3
+class MissingExtraError(ImportError):
+    """An algorithm's package is not installed; the message names the ``seat_env`` extra that installs it."""
 
-    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+
+def _algo_class(algo: str):
+    import importlib
+
+    module, cls, extra = ALGO_SOURCES[algo]
+    try:
+        return getattr(importlib.import_module(module), cls)
+    except ImportError as exc:
+        raise MissingExtraError(f"algo {algo!r} needs the {extra!r} extra ({exc}): "
+                                f"pip install 'seat_env[{extra}]'") from exc
+
+
+def _policy_kwargs(algo: str, raw: Mapping[str, Any] | None) -> dict[str, Any]:
+    """``policy_kwargs`` of the config for the algorithm's backend (``activation_fn`` by name)."""
+    if algo not in JAX_ALGOS:
+        return policy_kwargs_from_config(raw)
+    import flax.linen as nn
+
+    kw = dict(raw or {})
+    act = kw.get("activation_fn")
+    if isinstance(act, str):
+        fn = getattr(nn, act.lower(), None)
+        if not callable(fn):
+            raise ValueError(f"policy_kwargs.activation_fn: unknown activation {act!r} (flax.linen names: relu, "
+                             f"tanh, elu, leaky_relu, gelu)")
+        kw["activation_fn"] = fn
+    return kw
 
 
 def _action_noise(spec: Any):
@@ -303,17 +349,38 @@ def source_revision(root: str | Path | None = None) -> str | None:
     return commit + ("+dirty" if changed else "")
 
 
-def _versions() -> dict[str, str | None]:
+def _versions(algo: str | None = None) -> dict[str, str | None]:
+    """The versions a run depends on; with ``algo``, also its package's (and jax's for SBX)."""
+    import importlib
+
     import gymnasium
     import stable_baselines3
     import torch
 
     import seat_env
 
-    return {"python": platform.python_version(), "seat_env": seat_env.__version__,
-            "seat_env_source": source_revision(),
-            "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
-            "gymnasium": gymnasium.__version__, "numpy": np.__version__, "platform": platform.platform()}
+    out = {"python": platform.python_version(), "seat_env": seat_env.__version__,
+           "seat_env_source": source_revision(),
+           "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
+           "gymnasium": gymnasium.__version__, "numpy": np.__version__, "platform": platform.platform()}
+    module = ALGO_SOURCES[algo][0] if algo in ALGO_SOURCES else "stable_baselines3"
+    extra = [module] + (["jax"] if algo in JAX_ALGOS else [])
+    for name in extra:
+        if name not in out:
+            out[name] = getattr(importlib.import_module(name), "__version__", None)
+    return out
+
+
+#: XLA's CPU flags for a single-threaded JAX (read once, when jax starts its backend).
+_XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+
+
+def _limit_xla_threads(threads: int) -> None:
+    """With ``torch_threads: 1``, JAX (SBX) runs single-threaded too, when its backend has not started yet."""
+    import os
+
+    if threads == 1 and "jax" not in sys.modules and "xla_cpu_multi_thread_eigen" not in os.environ.get("XLA_FLAGS", ""):
+        os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {_XLA_ONE_THREAD}".strip()
 
 
 def _save_model(model: Any, path: Path) -> None:
@@ -520,7 +587,7 @@ def _claim_out_dir(out: Path, run_record: Mapping[str, Any]) -> None:
             raise ValueError(f"{out} holds a different run ({cfg_file}: {_differences(old, new)}); "
                              f"use a new --out to start another")
     atomic_write_text(cfg_file, yaml.safe_dump(dict(run_record), sort_keys=False))
-    atomic_write_text(out / "versions.json", json.dumps(_versions(), indent=1))
+    atomic_write_text(out / "versions.json", json.dumps(_versions(run_record.get("algo")), indent=1))
 
 
 def _make_envs(env_id: str, cfg: Mapping[str, Any], seed: int) -> tuple[Any, Any, dict[str, Any]]:
@@ -552,14 +619,16 @@ def _new_model(algo: str, cfg: Mapping[str, Any], venv: Any, seed: int) -> Any:
                             clip_obs=float(norm.get("clip_obs", 10.0)),
                             clip_reward=float(norm.get("clip_reward", 10.0)), gamma=_gamma(cfg))
     kwargs = dict(cfg["algo_kwargs"])
-    if algo != "ppo":
+    if algo not in ON_POLICY:
         noise = _action_noise(cfg.get("action_noise"))
         if noise is not None:
             kwargs["action_noise"] = noise
     elif cfg.get("action_noise"):
-        raise ValueError("action_noise is for SAC/TD3 only")
+        raise ValueError(f"action_noise is for the off-policy algorithms only, not {algo!r}")
+    if cfg.get("zero_init") and algo in JAX_ALGOS:
+        raise ValueError(f"zero_init zeroes a torch actor's last layer; {algo!r} runs on JAX (SBX)")
     model = _algo_class(algo)(cfg["policy"], venv, seed=int(seed), device="cpu", verbose=0,
-                              policy_kwargs=policy_kwargs_from_config(cfg["policy_kwargs"]), **kwargs)
+                              policy_kwargs=_policy_kwargs(algo, cfg["policy_kwargs"]), **kwargs)
     if cfg.get("zero_init"):
         from .residual import zero_init_policy
 
@@ -590,7 +659,7 @@ def _resume_model(algo: str, cfg: Mapping[str, Any], venv: Any, out: Path, seed:
             print(f"warning: {msg}", file=sys.stderr)
             continue
         rb = _replay_buffer_path(path, steps)
-        if algo != "ppo" and rb.exists():
+        if algo not in ON_POLICY and rb.exists():
             try:
                 model.load_replay_buffer(str(rb))
             except Exception as exc:  # noqa: BLE001 - the model resumes without its buffer
@@ -644,6 +713,9 @@ def train(algo: str, env_id: str, config: Mapping[str, Any] | None = None, seed:
     from stable_baselines3.common.utils import set_random_seed
 
     algo, env_id, task, cfg = _run_config(algo, env_id, config, seed, total_timesteps, overrides)
+    if algo in JAX_ALGOS:
+        _limit_xla_threads(int(cfg["torch_threads"]))
+    _algo_class(algo)  # a missing extra is named before anything is written
     out = Path(out_dir)
     _claim_out_dir(out, {"algo": algo, "env_id": env_id, "seed": int(seed), "config": cfg})
     torch.set_num_threads(int(cfg["torch_threads"]))
@@ -684,7 +756,7 @@ def train(algo: str, env_id: str, config: Mapping[str, Any] | None = None, seed:
 
 # --------------------------------------------------------------------------- CLI
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="seat-env train", description="train a PPO/SAC/TD3 agent on a seat task "
+    ap = argparse.ArgumentParser(prog="seat-env train", description="train an SB3 / sb3-contrib / SBX agent on a seat task "
                                  "(see docs/training.md)")
     ap.add_argument("--algo", required=True, choices=list(ALGOS))
     ap.add_argument("--env", required=True, help="task id, e.g. SeatEnv/TruckSeat-v0 or TruckSeat")
@@ -713,7 +785,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"seat-env train: interrupted; re-run with --out {args.out} to resume from the last checkpoint",
               file=sys.stderr)
         return 130
-    except (ValueError, TypeError, FileNotFoundError) as exc:
+    except (ValueError, TypeError, FileNotFoundError, MissingExtraError) as exc:
         print(f"seat-env train: error: {exc}", file=sys.stderr)
         return 2
     print(f"best model: {best}")
