@@ -15,8 +15,8 @@ TQC and CrossQ have no SB3 counterpart: TQC is compared with sb3-contrib's TQC (
 CrossQ (its SBX default critic, 1024 × 1024, batch-renormalised) with SB3's SAC. Every figure is
 the best of a few repeats after a warm-up that includes JAX's compilation.
 
-    python benchmarks/bench_learners.py            # ~4 min
-    python benchmarks/bench_learners.py --quick    # ~2 min
+    python benchmarks/bench_learners.py            # 1500 decisions per repeat: > 8 min on a shared 2-core host
+    python benchmarks/bench_learners.py --quick    # 300 decisions per repeat, about half that
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ def measure(module: str, cls_name: str, extra: dict, repeats: int, steps: int) -
 
 
 def main() -> None:
-    args, repeats, steps = parse_args(__doc__, quick=(2, 600), full=(3, 1500))
+    args, repeats, steps = parse_args(__doc__, quick=(2, 300), full=(3, 1500))
     import torch
 
     torch.set_num_threads(1)
