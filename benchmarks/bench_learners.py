@@ -1,7 +1,7 @@
 """Learner throughput on TruckSeat: SB3's SAC / TD3 / PPO against SBX's (JAX), as ratios to SB3 in the same run.
 
 One thread for everything (torch ``set_num_threads(1)``, XLA single-threaded CPU flags set before
-jax starts), one env (``seat_env.envs.sb3.make_sb3_vec_env("SeatEnv/TruckSeat-v1", 1)``), the same
+jax starts), one env (``seat_env.envs.sb3.make_sb3_vec_env("SeatEnv/TruckSeat-v2", 1)``), the same
 networks on both sides (256 × 256 actor and critic), batch 256.
 
 * off-policy (SAC, TD3, TQC, CrossQ): ``train_freq=1, gradient_steps=1`` — one gradient step per
@@ -31,7 +31,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from _common import machine_info, parse_args, print_footer  # noqa: E402  (sibling module of the scripts)
 
-ENV_ID = "SeatEnv/TruckSeat-v1"
+ENV_ID = "SeatEnv/TruckSeat-v2"
 BATCH = 256
 NET = [256, 256]
 #: PPO's rollout: steps per update, minibatch, epochs (16 gradient steps per rollout).
@@ -98,7 +98,7 @@ def main() -> None:
 
     torch.set_num_threads(1)
     t_start = time.perf_counter()
-    print("Learner throughput on TruckSeat-v1 (1 env, 1 thread, batch 256)" + (" (--quick)" if args.quick else ""))
+    print("Learner throughput on TruckSeat-v2 (1 env, 1 thread, batch 256)" + (" (--quick)" if args.quick else ""))
     for line in machine_info():
         print("  " + line)
     versions = []

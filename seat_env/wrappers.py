@@ -18,7 +18,7 @@ and ``info`` with ``info["decision_periods"]``, the number of periods simulated.
 
 >>> import gymnasium as gym, seat_env
 >>> from seat_env.wrappers import ForceCommand
->>> env = ForceCommand(gym.make("SeatEnv/TruckSeat-v1"), decision_interval=10)
+>>> env = ForceCommand(gym.make("SeatEnv/TruckSeat-v2"), decision_interval=10)
 >>> obs, info = env.reset(seed=0)
 >>> obs, reward, terminated, truncated, info = env.step([0.0])
 >>> info["decision_periods"]

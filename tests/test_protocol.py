@@ -271,8 +271,9 @@ def test_force_chattering_versions_resolve_and_bad_signal_is_refused():
 @pytest.mark.slow
 @pytest.mark.parametrize("task", list(P.OFFICIAL_TASKS))
 def test_reward_orders_policies_like_the_score(task):
-    """Spearman(mean return, score) >= 0.9 over the reference and perturbed policies, on the test seeds
-    (the reward was designed on the validation seeds)."""
-    res = P.reward_alignment(task, split="test")
+    """Protocol 1: Spearman(mean return, score) >= 0.9 over the reference and perturbed policies, on
+    the test seeds (the reward was designed on the validation seeds; docs/protocol.md's table).
+    Protocol 2's rewards: tests/test_reward_v2.py."""
+    res = P.reward_alignment(task, split="test", version=1)
     assert len(res["rows"]) == len(P.ALIGNMENT_POLICIES)
     assert res["spearman"] >= 0.9, res["rows"]

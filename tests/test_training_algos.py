@@ -80,9 +80,9 @@ def test_tiny_run_checkpoints_resumes_and_reloads(tmp_path, algo):
     cfg = tiny(algo)
     if algo == "recurrent_ppo":
         cfg["policy"] = "MlpLstmPolicy"
-    training.train(algo, "SeatEnv/TruckSeat-v1", cfg, total_timesteps=128, out_dir=out, progress=False, verbose=0)
+    training.train(algo, "SeatEnv/TruckSeat-v2", cfg, total_timesteps=128, out_dir=out, progress=False, verbose=0)
     assert [s for _, s in training.checkpoints(out)] == [128]
-    training.train(algo, "SeatEnv/TruckSeat-v1", cfg, total_timesteps=256, out_dir=out, progress=False, verbose=0)
+    training.train(algo, "SeatEnv/TruckSeat-v2", cfg, total_timesteps=256, out_dir=out, progress=False, verbose=0)
     assert [s for _, s in training.checkpoints(out)] == [256, 128]
     meta = json.loads((out / "best_model.json").read_text())
     assert meta["num_timesteps"] == 256 and meta["algo"] == algo.upper()

@@ -214,8 +214,10 @@ def spearman(x: Sequence[float], y: Sequence[float]) -> float:
 def reward_alignment(task: str, split: str = "validation", policies: Sequence[tuple[str, str, dict]]
                      = ALIGNMENT_POLICIES, env_id: str | None = None,
                      records: Sequence[Mapping[str, Any]] | None = None,
-                     reward_weights: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """Spearman's rank correlation between the mean episode return and the score over ``policies``.
+                     reward_weights: Mapping[str, Any] | None = None,
+                     version: int = PROTOCOL_VERSION) -> dict[str, Any]:
+    """Spearman's rank correlation between the mean episode return and the score over ``policies``
+    (the score, ids and episodes of protocol ``version``).
 
     Every policy runs the protocol's episodes of ``task`` (``env_id`` overrides the official
     version, e.g. to check a ``-v0`` reward) on the ``split`` seeds; ``records`` (optional) are
@@ -225,7 +227,7 @@ def reward_alignment(task: str, split: str = "validation", policies: Sequence[tu
     ``{"task", "env_id", "reward_weights", "spearman", "rows": [{"policy", "return", "score",
     "ratios", "failed"}]}``.
     """
-    tid = env_id or task_id(task)
+    tid = env_id or task_id(task, version)
     name = task_name(task)
     have: dict[str, list] = {}
     for r in records or ():
@@ -236,15 +238,15 @@ def reward_alignment(task: str, split: str = "validation", policies: Sequence[tu
         if label not in have:
             have[label] = evaluate_task(name, base, split, policy_kwargs=kw, policy_name=label, env_id=tid,
                                         env_kwargs=None if reward_weights is None
-                                        else {"reward_weights": dict(reward_weights)})
+                                        else {"reward_weights": dict(reward_weights)}, version=version)
         runs[label] = have[label]
     if NO_CONTROL not in runs:
         runs[NO_CONTROL] = evaluate_task(name, NO_CONTROL, split, env_id=tid, env_kwargs=None if reward_weights is None
-                                         else {"reward_weights": dict(reward_weights)})
+                                         else {"reward_weights": dict(reward_weights)}, version=version)
     ref, none = cell_means(runs[REFERENCE]), cell_means(runs[NO_CONTROL])
     rows = []
     for label in runs:
-        sc = score_cells(name, runs[label], ref, none)
+        sc = score_cells(name, runs[label], ref, none, version=version)
         rows.append({"policy": label, "return": sc["return"], "score": sc["score"], "ratios": sc["ratios"],
                      "failed": sc["failed"]})
     rho = spearman([r["return"] for r in rows], [r["score"] for r in rows])
