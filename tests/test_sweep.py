@@ -1,6 +1,7 @@
 """seat-env sweep / report: input checks (no Ray), and the smoke sweep with a resume (local Ray)."""
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -88,7 +89,10 @@ def test_smoke_sweep_resumes_and_reports(tmp_path):
     assert all(trials.count(t) == 1 for t in done1)  # finished trials are not run again
     for r in lines:
         assert r["status"] == "ok" and r["budget"] == 2000 and r["split"] == "test"
-        assert r["score"] > 0 and set(r["ratios"]) == {"tracking_rms", "chattering_energy", "peak_force", "awk_rms"}
+        # protocol 2's score: 0 for no control, below it for worse (an untrained policy may be)
+        assert math.isfinite(r["score"]) and set(r["ratios"]) == {"tracking_rms", "chattering_energy", "peak_force",
+                                                                  "awk_rms"}
+        assert r["protocol_version"] == 2
         assert {"seat_env", "torch"} <= set(r["versions"]) and r["wall_time_s"] > 0
         assert r["wall_time_complete"] is True  # resumed trials too: their earlier training is in the ledger
         assert set(r["metrics"]) == {"50 kg", "70 kg", "100 kg"}

@@ -310,6 +310,7 @@ def test_learned_policy_matches_training_wrappers(tmp_path):
         start = done
 
 
+@pytest.mark.legacy_id  # the shipped agents were trained and picked on protocol 1's ids
 def test_shipped_agents_load_by_name():
     from train.evaluate import evaluate, resolve_policy
     from train.protocol import task_id

@@ -18,7 +18,7 @@ KP, KD = 0.4, 0.05  # normalised force per (m of error), per (m/s of error): a l
 
 
 def make(task="TruckSeat", duration=DURATION):
-    return gym.make(f"SeatEnv/{task}-v1", episode_duration=duration)
+    return gym.make(f"SeatEnv/{task}-v2", episode_duration=duration)
 
 
 def pd_command(x_h, xdot_h, x_hd, xdot_hd) -> np.ndarray:
