@@ -277,3 +277,12 @@ def test_reward_orders_policies_like_the_score(task):
     res = P.reward_alignment(task, split="test", version=1)
     assert len(res["rows"]) == len(P.ALIGNMENT_POLICIES)
     assert res["spearman"] >= 0.9, res["rows"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", list(P.OFFICIAL_TASKS))
+def test_the_episodes_per_cell_are_what_the_ci_rule_gives(task):
+    """``EPISODES`` is the ±5 % CI rule's count from 32 validation pilot episodes per cell
+    (``python -m train.protocol episodes``), never fewer than ``MIN_EPISODES``."""
+    res = P.episodes_needed(task)
+    assert res["episodes"] == P.EPISODES[task] >= P.MIN_EPISODES, res
