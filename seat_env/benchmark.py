@@ -24,6 +24,14 @@ score :func:`task_score`) is kept to read and report the results written under i
 (:data:`PROTOCOL_TASKS`, :data:`PROTOCOL_EPISODES`; every function that depends on the version
 takes ``version``). Every sweep result line records its ``protocol_version`` (lines written before
 the field are version 1), and ``seat-env report`` refuses to pool lines of different versions.
+Protocol 2's training budgets (:data:`BUDGETS`) are simulated seconds of experience summed over the
+training envs, the same for every method; :func:`budget_decisions` converts one to a run's
+decisions (protocol 1's counted decisions, :data:`PROTOCOL_BUDGETS`):
+
+>>> benchmark.budget_decisions(benchmark.BUDGETS["smoke"], "PaperSeat")               # 1 kHz
+2000
+>>> benchmark.budget_decisions(benchmark.BUDGETS["smoke"], "PaperSeat", decimation=5)  # 200 Hz
+400
 
 **The v2 score** (:func:`task_score_v2`; docs/protocol.md): anchored at no control = 0 and
 ``smc_qft`` = 1, a 2× loss anywhere below 1 whatever the gains, strictly increasing in every metric
@@ -59,7 +67,8 @@ __all__ = ["PROTOCOL_VERSION", "OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE
            "cells", "seeds", "cell_key", "cell_means", "task_score", "reference_metrics", "no_control_metrics",
            "score", "protocol_version_of", "NO_CONTROL", "GAIN_SCALE", "SATURATION", "force_limit",
            "task_score_v2", "score_cells", "VERSIONS", "PROTOCOL_TASKS", "PROTOCOL_EPISODES", "MIN_EPISODES",
-           "QUICK_EPISODES", "QUICK_DEFAULT_MASSES", "ALL_SPLITS", "anchors_path"]
+           "QUICK_EPISODES", "QUICK_DEFAULT_MASSES", "ALL_SPLITS", "anchors_path", "PROTOCOL_BUDGETS",
+           "BUDGET_UNITS", "budget_seconds", "decision_period", "budget_decisions"]
 
 #: The version of this protocol (its tasks, cells, seeds and score); recorded on every result line.
 PROTOCOL_VERSION = 2
@@ -135,8 +144,22 @@ ALL_SPLITS = ("quick",) + SPLITS
 SEED_BASE: dict[str, int] = {split: SEED_RANGES[split].start for split in ALL_SPLITS}
 #: Training seeds of every (algorithm, task).
 TRAINING_SEEDS = (0, 1, 2, 3, 4)
-#: Training budgets in agent decisions (SB3 ``num_timesteps``), by tier.
-BUDGETS: dict[str, int] = {"smoke": 2_000, "short": 50_000, "standard": 300_000}
+#: Training budgets by tier, per protocol version. Version 2: simulated seconds of experience
+#: summed over the training envs, the same for every method whatever its control rate and number of
+#: envs (:func:`budget_decisions` turns them into a run's decisions). The standard tier gives every
+#: method the experience SAC had at version 1's standard tier (300 000 decisions at 200 Hz:
+#: 1 500 s), the short tier SAC's at version 1's short tier (50 000 at 200 Hz: 250 s); both are
+#: provisional, to be re-sized from measured learning curves (docs/protocol.md). Version 1: agent
+#: decisions (SB3 ``num_timesteps``), so PPO at 1 kHz saw a fifth of the simulated time SAC and
+#: TD3 at 200 Hz did.
+PROTOCOL_BUDGETS: dict[int, dict[str, float]] = {
+    1: {"smoke": 2_000, "short": 50_000, "standard": 300_000},
+    2: {"smoke": 2.0, "short": 250.0, "standard": 1_500.0},
+}
+#: The unit of each version's budgets.
+BUDGET_UNITS: dict[int, str] = {1: "decisions", 2: "simulated seconds"}
+#: This protocol's training budgets by tier (simulated seconds summed over the training envs).
+BUDGETS: dict[str, float] = PROTOCOL_BUDGETS[PROTOCOL_VERSION]
 
 _DATA = Path(__file__).resolve().parent / "data"
 
@@ -150,6 +173,53 @@ def _version(version: Any) -> int:
     if isinstance(version, bool) or version not in VERSIONS:
         raise ValueError(f"unknown protocol version {version!r}; versions: {list(VERSIONS)}")
     return int(version)
+
+
+def budget_seconds(tier: str, version: int = PROTOCOL_VERSION) -> float:
+    """The simulated seconds of a budget tier of protocol ``version`` (2 or later; version 1's
+    tiers count decisions, :data:`PROTOCOL_BUDGETS`); ``ValueError`` naming an unknown tier."""
+    version = _version(version)
+    if BUDGET_UNITS[version] != "simulated seconds":
+        raise ValueError(f"protocol {version}'s budgets count {BUDGET_UNITS[version]}, not simulated seconds")
+    tiers = PROTOCOL_BUDGETS[version]
+    if tier not in tiers:
+        raise ValueError(f"unknown budget tier {tier!r}; tiers of protocol {version}: {list(tiers)}")
+    return float(tiers[tier])
+
+
+def decision_period(env_id: str, decimation: int = 1, env_kwargs: Mapping[str, Any] | None = None) -> float:
+    """Simulated seconds between two agent decisions of a training run on ``env_id`` (any form
+    :func:`seat_env.envs.parse_env_id` takes; its registered version applies): the task's
+    ``control_period`` (with ``env_kwargs`` over its defaults, as the run's training env is built)
+    times ``decimation``, the physics steps each decision is held for (a config's ``decimation``)."""
+    import gymnasium as gym
+
+    from .envs import parse_env_id
+    from .envs.config import make_config
+
+    if isinstance(decimation, bool) or not isinstance(decimation, int) or decimation < 1:
+        raise ValueError(f"decimation must be a positive int, got {decimation!r}")
+    registered, _ = parse_env_id(env_id)
+    cfg = make_config(**{**gym.spec(registered).kwargs, **dict(env_kwargs or {})})
+    return float(cfg.control_period) * decimation
+
+
+def budget_decisions(seconds: float, env_id: str, decimation: int = 1,
+                     env_kwargs: Mapping[str, Any] | None = None) -> int:
+    """The agent decisions, summed over the training envs (SB3's ``total_timesteps``), that make
+    ``seconds`` of simulated experience on ``env_id``:
+    ``round(seconds / (control_period · decimation))`` (:func:`decision_period`). A budget that is
+    not a positive finite number, or that rounds to no decision, is refused with a ``ValueError``
+    naming it."""
+    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not math.isfinite(seconds) \
+            or seconds <= 0:
+        raise ValueError(f"a budget of simulated seconds must be a positive finite number, got {seconds!r}")
+    period = decision_period(env_id, decimation, env_kwargs)
+    decisions = round(seconds / period)
+    if decisions < 1:
+        raise ValueError(f"a budget of {seconds!r} simulated seconds is no decision at one per {period:g} s "
+                         f"(control_period x decimation {decimation}) on {env_id}")
+    return int(decisions)
 
 
 def task_id(task: str, version: int = PROTOCOL_VERSION) -> str:

@@ -103,6 +103,39 @@ def test_bad_input_is_refused_naming_it(call, error):
         call()
 
 
+def test_budgets_are_simulated_seconds_alike_for_every_method():
+    """Protocol 2's tiers are simulated seconds; a method acting at 200 Hz (decimation 5) gets a
+    fifth of the decisions of one at 1 kHz for the same tier, and the standard tier gives every
+    method at least what SAC (200 Hz) had at protocol 1's standard tier."""
+    period = benchmark.decision_period("TruckSeat")
+    for tier, seconds in benchmark.BUDGETS.items():
+        fast = benchmark.budget_decisions(seconds, "TruckSeat")
+        slow = benchmark.budget_decisions(seconds, "TruckSeat", decimation=5)
+        assert fast == round(seconds / period) and slow == round(seconds / (5 * period)), tier
+        assert benchmark.budget_decisions(seconds, "TruckSeat", env_kwargs={"control_period": 2 * period}) \
+            == round(fast / 2)
+    v1 = benchmark.PROTOCOL_BUDGETS[1]
+    assert benchmark.BUDGETS["standard"] >= v1["standard"] * 5 * period  # SAC's 300 000 decisions at 200 Hz
+    assert benchmark.budget_seconds("short") == benchmark.BUDGETS["short"]
+    assert list(benchmark.PROTOCOL_BUDGETS[1]) == list(benchmark.BUDGETS)  # the same tiers
+
+
+@pytest.mark.parametrize("call, error", [
+    (lambda: benchmark.budget_decisions(0.0004, "TruckSeat"), r"0.0004 simulated seconds is no decision at one per "
+                                                             r"0.001 s .* on TruckSeat"),
+    (lambda: benchmark.budget_decisions(0, "TruckSeat"), "positive finite number, got 0"),
+    (lambda: benchmark.budget_decisions(math.inf, "TruckSeat"), "got inf"),
+    (lambda: benchmark.budget_decisions("2", "TruckSeat"), "got '2'"),
+    (lambda: benchmark.budget_decisions(2.0, "TruckSeat", decimation=0), "decimation must be a positive int, got 0"),
+    (lambda: benchmark.budget_decisions(2.0, "TruckSeatMoon"), "unknown env 'TruckSeatMoon'"),
+    (lambda: benchmark.budget_seconds("huge"), r"unknown budget tier 'huge'; tiers of protocol 2: \['smoke'"),
+    (lambda: benchmark.budget_seconds("short", version=1), "protocol 1's budgets count decisions"),
+])
+def test_bad_budgets_are_refused_naming_them(call, error):
+    with pytest.raises(ValueError, match=error):
+        call()
+
+
 def test_the_seed_table_is_disjoint_and_the_splits_start_it():
     ranges = sorted(benchmark.SEED_RANGES.values(), key=lambda r: r.start)
     assert all(a.stop <= b.start for a, b in zip(ranges, ranges[1:]))

@@ -1,9 +1,11 @@
 """seat-env sweep / report: input checks (no Ray), and the smoke sweep with a resume (local Ray)."""
 
 import json
+import math
 from pathlib import Path
 
 import pytest
+import yaml
 
 from train import sweep
 from train.cli import main
@@ -27,6 +29,11 @@ BASE = "tasks: [TruckSeat]\nseeds: [0]\ntier: smoke\n"
     ("algorithms: [{name: ppo, sett: {}}]\n", "sett"),
     ("algorithms: [{name: smc_qft, budget: 10}]\n", "smc_qft"),
     ("algorithms: [ppo]\ntier: huge\n", "huge"),
+    ("algorithms: [ppo]\nbudget: -1.0\n", r"budget must be a positive number \(simulated seconds\), got -1.0"),
+    ("algorithms: [ppo]\nbudget: .nan\n", "got nan"),
+    ("algorithms: [{name: ppo, budget: true}]\n", r"algorithms\[0\] \(ppo\): budget must be .* got True"),
+    ("algorithms: [{name: ppo, set: {total_timesteps: 5000}}]\n", r"\(ppo\): set sets total_timesteps"),
+    ("algorithms: [{name: ppo, variants: {long: {total_timesteps: 5000}}}]\n", "variant long sets total_timesteps"),
     ("algorithms: [ppo]\nsplit: train\n", "train"),
     ("algorithms: [ppo]\neval_env_kwargs: {episode_lenght: 1.0}\n", "episode_lenght"),
     ("algorithms: [ppo]\neval_env_kwargs: {episode_duration: -1.0}\n", "episode_duration"),
@@ -34,6 +41,66 @@ BASE = "tasks: [TruckSeat]\nseeds: [0]\ntier: smoke\n"
 def test_bad_sweep_files_are_refused_by_name(tmp_path, body, needle):
     with pytest.raises(sweep.SweepError, match=needle):
         sweep.load_sweep(_write(tmp_path, BASE + body))
+
+
+def test_unequal_budgets_are_refused_naming_the_algorithms_and_budgets(tmp_path):
+    """Protocol 2 gives every method the same simulated seconds: a learner whose budget differs
+    from the others' is refused, each learner named with its budget and where it comes from."""
+    smoke = sweep.benchmark.BUDGETS["smoke"]
+    with pytest.raises(sweep.SweepError, match=rf"learners' differ: ppo {smoke:g} s \(tier smoke\), "
+                                               r"sac 7 s \(its budget\)"):
+        sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [ppo, {name: sac, budget: 7}, smc_qft]\n"))
+    with pytest.raises(sweep.SweepError, match=r"ppo 3 s \(its budget\), td3 4 s \(the file's budget\)"):
+        sweep.load_sweep(_write(tmp_path, "tasks: [TruckSeat]\nseeds: [0]\nbudget: 4.0\n"
+                                          "algorithms: [{name: ppo, budget: 3}, td3]\n"))
+    # the same budget everywhere is one budget, whoever gives it
+    spec = sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [{name: ppo, budget: 2}, {name: sac, budget: 2.0}]\n"))
+    assert {t["budget_seconds"] for t in sweep.plan_trials(spec)} == {2.0}
+
+
+def test_budgets_convert_to_each_trial_s_decisions(tmp_path):
+    """One budget of simulated seconds, each trial's decisions from its config's decimation and the
+    task's control period: PPO at 1 kHz, SAC at 200 Hz (its config's decimation 5), a decimation or
+    control period set in the file."""
+    from seat_env.envs import make_config
+
+    seconds = sweep.benchmark.BUDGETS["smoke"]
+    spec = sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [ppo, sac, {name: td3, set: {decimation: 2}},\n"
+                                   "  {name: ppo_residual, set: {env_kwargs.control_period: 0.002}}, smc_qft]\n"))
+    trials = {t["algorithm"]: t for t in sweep.plan_trials(spec)}
+    period = make_config("TruckSeat").control_period
+    sac_decimation = trials["sac"]["base_config"]["decimation"]
+    assert sac_decimation > 1
+    assert trials["ppo"]["budget"] == round(seconds / period)
+    assert trials["sac"]["budget"] == round(seconds / (period * sac_decimation))
+    assert trials["td3"]["budget"] == round(seconds / (period * 2))
+    assert trials["ppo_residual"]["budget"] == round(seconds / 0.002)
+    assert {t["budget_seconds"] for a, t in trials.items() if a != "smc_qft"} == {seconds}
+    assert trials["smc_qft"]["budget"] == 0 and trials["smc_qft"]["budget_seconds"] == 0.0
+    sweep._check_overrides(list(trials.values()))
+
+
+def test_a_budget_of_no_decision_is_refused_before_anything_starts(tmp_path, capsys):
+    path = _write(tmp_path, BASE.replace("tier: smoke", "budget: 0.0004") + "algorithms: [ppo]\n")
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "trial ppo/TruckSeat" in err and "0.0004 simulated seconds is no decision" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_protocol_1_sweep_reads_its_budgets_as_decisions(tmp_path):
+    """A shipped protocol-1 sweep file is read with version=1 (as ``seat-env report`` reads the
+    sweep beside protocol-1 lines): its tiers and budgets count decisions, learners may differ."""
+    text = BASE.replace("tier: smoke", "tier: short") + "algorithms: [ppo, {name: sac, budget: 100000}]\n"
+    spec = sweep.load_sweep(_write(tmp_path, text), version=1)
+    budgets = {t["algorithm"]: (t["budget"], t["budget_seconds"]) for t in sweep.plan_trials(spec)}
+    assert budgets == {"ppo": (sweep.benchmark.PROTOCOL_BUDGETS[1]["short"], None), "sac": (100000, None)}
+    with pytest.raises(sweep.SweepError, match="learners' differ"):
+        sweep.load_sweep(_write(tmp_path, text))
+    with pytest.raises(sweep.SweepError, match=r"budget must be a positive int \(decisions\), got 2.5"):
+        sweep.load_sweep(_write(tmp_path, BASE + "budget: 2.5\nalgorithms: [ppo]\n"), version=1)
+    for shipped in sorted((ROOT / "docs" / "results").glob("*/sweep.yaml")):
+        assert sweep.plan_trials(sweep.load_sweep(shipped, version=1)), shipped
 
 
 def test_unknown_task_and_seed_are_refused(tmp_path):
@@ -47,7 +114,7 @@ def test_plan_and_bad_training_keys(tmp_path):
     spec = sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [smc_qft, {name: ppo, variants: {a: {}, b: {}}}]\n"))
     trials = sweep.plan_trials(spec)
     assert [t["trial"] for t in trials] == ["smc_qft/TruckSeat", "ppo[a]/TruckSeat/s0", "ppo[b]/TruckSeat/s0"]
-    assert trials[0]["budget"] == 0 and trials[1]["budget"] == 2000
+    assert trials[0]["budget"] == 0 and trials[1]["budget"] == round(sweep.benchmark.BUDGETS["smoke"] / 0.001)
     spec = sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [{name: ppo, set: {num_envs: 0}}]\n"))
     with pytest.raises(sweep.SweepError, match="num_envs"):
         sweep._check_overrides(sweep.plan_trials(spec))
@@ -86,9 +153,26 @@ def test_smoke_sweep_resumes_and_reports(tmp_path):
     assert sorted(set(trials)) == ["ppo/PaperSeat/s0", "ppo/PaperSeat/s1", "ppo_residual/PaperSeat/s0",
                                    "ppo_residual/PaperSeat/s1"]
     assert all(trials.count(t) == 1 for t in done1)  # finished trials are not run again
+    smoke = sweep.benchmark.BUDGETS["smoke"]
+    ppo = yaml.safe_load(SMOKE.read_text())["algorithms"][0]["set"]
+    rollout = ppo["num_envs"] * ppo["algo_kwargs.n_steps"]  # decisions per PPO update
+    per_rollout = ppo["algo_kwargs.n_epochs"] * -(-rollout // ppo["algo_kwargs.batch_size"])
+    evals = list(range(ppo["eval.freq"], 2001, ppo["eval.freq"]))
     for r in lines:
         assert r["status"] == "ok" and r["budget"] == 2000 and r["split"] == "test"
-        assert r["score"] > 0 and set(r["ratios"]) == {"tracking_rms", "chattering_energy", "peak_force", "awk_rms"}
+        assert r["budget_seconds"] == smoke and r["decisions"] == 2000  # PaperSeat at 1 kHz, no decimation
+        assert r["simulated_seconds"] == pytest.approx(smoke, rel=1e-12)
+        curve = r["learning_curve"]
+        assert curve["decisions"][-1] == 2000 and set(curve["decisions"]) <= set(evals)
+        period = sweep.benchmark.decision_period(r["env_id"])
+        assert curve["simulated_seconds"] == pytest.approx([d * period for d in curve["decisions"]], rel=1e-12)
+        assert len(curve["mean_return"]) == len(curve["decisions"])
+        full = 2000 // rollout * per_rollout  # a trial cut and resumed lost the updates after its checkpoint
+        assert (r["gradient_steps"] == full and curve["decisions"] == evals) if r["trial"] in done1 else \
+            0 < r["gradient_steps"] <= full
+        # protocol 2's score: 0 at no control, below 0 worse than it, as a 2 s policy may be
+        assert not r["failed"] and math.isfinite(r["score"]) and r["protocol_version"] == 2
+        assert set(r["ratios"]) == {"tracking_rms", "chattering_energy", "peak_force", "awk_rms"}
         assert {"seat_env", "torch"} <= set(r["versions"]) and r["wall_time_s"] > 0
         assert r["wall_time_complete"] is True  # resumed trials too: their earlier training is in the ledger
         assert set(r["metrics"]) == {"50 kg", "70 kg", "100 kg"}

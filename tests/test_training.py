@@ -11,6 +11,7 @@ pytest.importorskip("stable_baselines3")
 yaml = pytest.importorskip("yaml")
 
 import baselines  # noqa: E402
+from seat_env import benchmark  # noqa: E402
 from seat_env.envs import TASK_IDS  # noqa: E402
 from seat_env.envs.sb3 import make_sb3_vec_env  # noqa: E402
 from train import agents, training  # noqa: E402
@@ -139,7 +140,18 @@ def test_resume_continues_timesteps(tmp_path):
     assert json.loads((out / "best_model.json").read_text())["num_timesteps"] == 512
     assert (out / "logs" / "run1" / "progress.csv").exists()
     steps = np.load(out / "eval" / "evaluations.npz")["timesteps"]
-    assert steps.max() == 512
+    assert steps.tolist() == [128, 256, 384, 512]  # the first attempt's evaluations kept
+    meta = json.loads((out / "best_model.json").read_text())
+    rollout = TINY["num_envs"] * TINY["algo_kwargs"]["n_steps"]  # PPO: epochs x minibatches per rollout
+    per_rollout = TINY["algo_kwargs"]["n_epochs"] * -(-rollout // TINY["algo_kwargs"]["batch_size"])
+    assert meta["gradient_steps"] == 512 // rollout * per_rollout  # over both attempts
+    period = benchmark.decision_period("SeatEnv/TruckSeat-v2")
+    assert meta["decisions"] == 512 and meta["simulated_seconds"] == pytest.approx(512 * period, rel=1e-12)
+    curve = training.learning_curve(out)
+    assert curve["decisions"] == steps.tolist()
+    assert curve["simulated_seconds"] == pytest.approx([t * period for t in steps], rel=1e-12)
+    returns = np.load(out / "eval" / "evaluations.npz")["results"].astype(float).mean(axis=1)
+    assert curve["mean_return"] == pytest.approx(returns.tolist(), rel=1e-12)
     with pytest.raises(ValueError, match=r"different run .*: seed: 0 -> 1\)"):  # the error names what differs
         _train(out, steps=768, seed=1)
 
@@ -215,6 +227,30 @@ def test_cli_main(tmp_path, capsys):
     assert training.main(["--algo", "ppo", "--env", "NoSuchTask", "--out", str(tmp_path / "bad")]) == 2
 
 
+def test_simulated_seconds_give_the_budget(tmp_path, capsys):
+    """``--simulated-seconds S`` trains round(S / (control_period x decimation)) decisions; with
+    ``--total-timesteps`` it is refused, and so is a budget of no decision, before anything is written."""
+    period = benchmark.decision_period("PaperSeat")
+    seconds = 128 * 2 * period  # 128 decisions of 2 physics steps each
+    args = ["--algo", "ppo", "--env", "PaperSeat", "--no-progress", "--quiet", "--set", "num_envs=2",
+            "--set", "decimation=2", "--set", "env_kwargs.episode_duration=0.2",
+            "--set", "algo_kwargs={n_steps: 64, batch_size: 64, n_epochs: 1}", "--set", "eval.freq=64",
+            "--set", "eval.episodes=1", "--set", "eval.baseline_reference=null", "--set", "log_formats=[csv]"]
+    assert training.main(args + ["--simulated-seconds", str(seconds), "--out", str(tmp_path / "s")]) == 0
+    meta = json.loads((tmp_path / "s" / "best_model.json").read_text())
+    assert meta["decisions"] == 128 and meta["decision_period_s"] == pytest.approx(2 * period, rel=1e-12)
+    assert meta["simulated_seconds"] == pytest.approx(seconds, rel=1e-12)
+    assert yaml.safe_load((tmp_path / "s" / "config.yaml").read_text())["config"]["total_timesteps"] == 128
+    with pytest.raises(SystemExit):  # argparse: not allowed with --total-timesteps
+        training.main(args + ["--simulated-seconds", "1", "--total-timesteps", "10", "--out", str(tmp_path / "b")])
+    assert "not allowed with" in capsys.readouterr().err
+    assert training.main(args + ["--simulated-seconds", str(0.4 * period), "--out", str(tmp_path / "z")]) == 2
+    assert "no decision" in capsys.readouterr().err and not (tmp_path / "z").exists()
+    with pytest.raises(ValueError, match=r"total_timesteps \(10\) or as simulated_seconds \(1.0\), not both"):
+        training.train("ppo", "PaperSeat", {}, total_timesteps=10, simulated_seconds=1.0, out_dir=tmp_path / "t")
+    assert not (tmp_path / "t").exists()
+
+
 @pytest.mark.parametrize("algo", ["sac", "td3"])
 def test_off_policy_smoke_and_resume(tmp_path, algo):
     over = {"algo_kwargs": {"learning_starts": 64, "buffer_size": 2000, "batch_size": 32, "train_freq": 8,
@@ -234,6 +270,11 @@ def test_off_policy_smoke_and_resume(tmp_path, algo):
         "model_replay_buffer_384_steps.pkl", "model_replay_buffer_512_steps.pkl"]
     pol = agents.load_path(out / "best_model.zip")
     assert pol.decimation == 2 and pol.residual is None
+    # one gradient step per round of train_freq env steps (x num_envs decisions) once past learning_starts,
+    # counted over both attempts
+    per_round = over["algo_kwargs"]["train_freq"] * TINY["num_envs"]
+    meta = json.loads((out / "best_model.json").read_text())
+    assert meta["gradient_steps"] == (512 - over["algo_kwargs"]["learning_starts"]) // per_round
 
 
 def test_residual_obs_baseline_action_appends_base():

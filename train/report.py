@@ -63,8 +63,9 @@ def not_yet_run(out: Path, results: Sequence[Mapping[str, Any]]) -> dict[str, tu
     if not stamp.is_file():
         return {}
     done = {r["trial"] for r in results if r.get("status") == "ok"}
+    version = max((protocol_version_of(r) for r in results), default=protocol.PROTOCOL_VERSION)
     counts: dict[str, list[int]] = {}
-    for t in plan_trials(load_sweep(stamp)):
+    for t in plan_trials(load_sweep(stamp, version)):  # read as the protocol its lines ran under
         c = counts.setdefault(algorithm_label(t), [0, 0])
         c[0] += t["trial"] not in done
         c[1] += 1

@@ -3,7 +3,7 @@
 A sweep file (YAML; ``train/sweeps/*.yaml``, ``docs/protocol.md``)::
 
     name: smoke
-    tier: smoke                  # budget tier of train.protocol.BUDGETS (or budget: N decisions)
+    tier: smoke                  # budget tier of seat_env.benchmark.BUDGETS (or budget: S simulated seconds)
     split: test                  # held-out evaluation split of the protocol
     tasks: [TruckSeat]           # official task names (train.protocol.OFFICIAL_TASKS)
     seeds: [0, 1]                # training seeds (train.protocol.TRAINING_SEEDS)
@@ -12,7 +12,7 @@ A sweep file (YAML; ``train/sweeps/*.yaml``, ``docs/protocol.md``)::
       - name: ppo                # ppo | sac | td3 | ppo_residual | sac_residual | td3_residual | a baseline
         config: train/configs/ppo_truckseat.yaml   # optional; default: train.training.default_config_path
         set: {num_envs: 4}       # optional dotted-key overrides of the training config
-        budget: 20000            # optional: overrides the tier
+        budget: 2.0              # optional: simulated seconds; every learner's must be the same
         variants: {lr1e-4: {algo_kwargs.learning_rate: 1.0e-4}}   # optional: one trial set per variant
       - name: smc_qft            # a reference policy: zero budget, evaluated once per task
 
@@ -24,12 +24,22 @@ builds an env, so a cold numba cache is compiled once; kept in ``DIR/reference.j
 reuses a trial's worker for the next trial (torch, SB3 and the compiled kernels stay loaded).
 Results go to
 ``DIR/results.jsonl``, one line per trial, written on the driver as trials end: ``trial``,
-``status`` (``ok`` / ``error``), ``algorithm``, ``variant``, ``task``, ``env_id``, ``seed``, ``budget``,
-``split``, ``protocol_version`` (:data:`seat_env.benchmark.PROTOCOL_VERSION`), ``config`` (overrides), ``versions``, ``wall_time_s`` (training over all the trial's
+``status`` (``ok`` / ``error``), ``algorithm``, ``variant``, ``task``, ``env_id``, ``seed``, ``budget``
+(the decisions the trial was given: SB3's ``total_timesteps``), ``budget_seconds`` (the simulated seconds
+they make: the tier's), ``simulated_seconds``, ``decisions`` and ``gradient_steps`` (the experience
+the training took: SB3 ends on a whole rollout, so PPO may take a little more than its budget; 0
+for a reference policy), ``learning_curve`` (the training-time evaluations against simulated
+seconds: :func:`train.training.learning_curve`; null for a reference policy), ``split``, ``protocol_version`` (:data:`seat_env.benchmark.PROTOCOL_VERSION`), ``config`` (overrides), ``versions``, ``wall_time_s`` (training over all the trial's
 attempts, up to the checkpoint each resumed from, plus the last attempt's evaluation),
 ``wall_time_complete`` (False where a resumed trial's earlier training time is unknown: a
 checkpoint from before the ledger ``train.training.WALL_TIME_LEDGER``), ``score``, ``log_score``, ``ratios``,
 ``failed``, ``return``, ``metrics`` (per cell: every episode metric's mean), ``error``.
+
+Budgets (protocol 2) are simulated seconds of experience summed over the training envs, the same
+for every learner of a file (a file that gives two learners different budgets is refused); each
+trial converts them to its decisions with its config's ``decimation`` and the task's
+``control_period`` (:func:`seat_env.benchmark.budget_decisions`). Lines without ``budget_seconds``
+are protocol 1's, whose budgets counted decisions.
 
 Re-running the same command resumes: trials with an ``ok`` line are skipped, the others run again
 (training restarts from its last checkpoint in ``DIR/trials/<trial>/train``). A ``DIR`` that
@@ -52,11 +62,12 @@ from typing import Any, Mapping, Sequence
 
 import yaml
 
+from seat_env import benchmark
 from seat_env.benchmark import protocol_version_of
 
 from . import protocol
 
-__all__ = ["SweepError", "load_sweep", "plan_trials", "run_order", "run_sweep", "read_results", "trial_dir",
+__all__ = ["SweepError", "load_sweep", "trial_budget_seconds", "plan_trials", "run_order", "run_sweep", "read_results", "trial_dir",
            "algorithm_label", "reference_cells", "cell_means_of", "anchors_of", "main", "LEARNED", "KEYS"]
 
 #: Learning algorithms of a sweep file: name -> (SB3 algorithm, residual on smc_qft).
@@ -78,8 +89,22 @@ def _baselines() -> list[str]:
     return baselines.available()
 
 
-def load_sweep(path: str | os.PathLike) -> dict[str, Any]:
-    """The sweep file, checked: unknown keys, algorithms, tasks, tiers, seeds and splits raise ``SweepError``."""
+def _budget_ok(value: Any, version: int) -> bool:
+    """A budget of a sweep file: simulated seconds (a positive finite number) from protocol 2 on,
+    decisions (a positive int) under protocol 1."""
+    if isinstance(value, bool):
+        return False
+    if benchmark.BUDGET_UNITS[version] == "decisions":
+        return isinstance(value, int) and value >= 1
+    return isinstance(value, (int, float)) and math.isfinite(value) and value > 0
+
+
+def load_sweep(path: str | os.PathLike, version: int = protocol.PROTOCOL_VERSION) -> dict[str, Any]:
+    """The sweep file, checked: unknown keys, algorithms, tasks, tiers, budgets, seeds and splits
+    raise ``SweepError``; so do learners given different budgets (from protocol 2 on, where a budget
+    is simulated seconds every method gets alike) and a ``total_timesteps`` override (the budget is
+    the tier's). ``version``: the protocol version the file is read under (1 to read a shipped
+    protocol-1 sweep, whose budgets count decisions); recorded as the spec's ``protocol_version``."""
     p = Path(path)
     if not p.is_file():
         raise SweepError(f"sweep file {str(path)!r} does not exist")
@@ -104,13 +129,16 @@ def load_sweep(path: str | os.PathLike) -> dict[str, Any]:
     split = spec.setdefault("split", "test")
     if split not in protocol.SPLITS:
         raise SweepError(f"sweep file {p.name}: unknown split {split!r}; splits: {list(protocol.SPLITS)}")
-    if "budget" in spec:
-        if not isinstance(spec["budget"], int) or spec["budget"] < 1:
-            raise SweepError(f"sweep file {p.name}: budget must be a positive int, got {spec['budget']!r}")
-    else:
+    if isinstance(version, bool) or version not in benchmark.VERSIONS:
+        raise SweepError(f"unknown protocol version {version!r}; versions: {list(benchmark.VERSIONS)}")
+    tiers, unit = benchmark.PROTOCOL_BUDGETS[version], benchmark.BUDGET_UNITS[version]
+    kind = "a positive int" if unit == "decisions" else "a positive number"
+    if "budget" in spec and not _budget_ok(spec["budget"], version):
+        raise SweepError(f"sweep file {p.name}: budget must be {kind} ({unit}), got {spec['budget']!r}")
+    if "tier" in spec or "budget" not in spec:
         tier = spec.setdefault("tier", "short")
-        if tier not in protocol.BUDGETS:
-            raise SweepError(f"sweep file {p.name}: unknown tier {tier!r}; tiers: {list(protocol.BUDGETS)}")
+        if not isinstance(tier, str) or tier not in tiers:
+            raise SweepError(f"sweep file {p.name}: unknown tier {tier!r}; tiers: {list(tiers)}")
     if not isinstance(spec.setdefault("eval_env_kwargs", {}), dict):
         raise SweepError(f"sweep file {p.name}: eval_env_kwargs must be a mapping")
     import gymnasium as gym
@@ -119,7 +147,7 @@ def load_sweep(path: str | os.PathLike) -> dict[str, Any]:
 
     for t in spec["tasks"]:  # the evaluation cells' configs, checked here (the reference runs in a Ray task)
         try:  # the official id's registered (task, version), as gym.make builds the env from them
-            make_config(**gym.spec(protocol.task_id(t)).kwargs, **spec["eval_env_kwargs"])
+            make_config(**gym.spec(protocol.task_id(t, version)).kwargs, **spec["eval_env_kwargs"])
         except (TypeError, ValueError) as exc:
             raise SweepError(f"sweep file {p.name}: eval_env_kwargs on {t}: {exc}") from None
     refs = _baselines()
@@ -144,12 +172,44 @@ def load_sweep(path: str | os.PathLike) -> dict[str, Any]:
         for key in ("set", "variants"):
             if key in entry and not isinstance(entry[key], dict):
                 raise SweepError(f"sweep file {p.name}: algorithms[{i}] ({name}): {key!r} must be a mapping")
-        if "budget" in entry and (not isinstance(entry["budget"], int) or entry["budget"] < 1):
-            raise SweepError(f"sweep file {p.name}: algorithms[{i}] ({name}): budget must be a positive int")
+        if "budget" in entry and not _budget_ok(entry["budget"], version):
+            raise SweepError(f"sweep file {p.name}: algorithms[{i}] ({name}): budget must be {kind} ({unit}), "
+                             f"got {entry['budget']!r}")
+        overrides = [("set", entry.get("set") or {})] + [(f"variant {v}", o or {})
+                                                           for v, o in (entry.get("variants") or {}).items()]
+        for where, over in overrides:
+            if "total_timesteps" in over:
+                raise SweepError(f"sweep file {p.name}: algorithms[{i}] ({name}): {where} sets total_timesteps; "
+                                 f"a trial's budget is the file's tier or budget")
         names.append(entry)
     spec["algorithms"] = names
     spec.setdefault("name", p.stem)
+    spec["protocol_version"] = version
+    if unit != "decisions":  # every method the same simulated seconds
+        given = {}
+        for entry in names:
+            if entry["name"] in refs:
+                continue
+            b, why = ((entry["budget"], "its budget") if "budget" in entry else
+                      (spec["budget"], "the file's budget") if "budget" in spec else
+                      (tiers[spec["tier"]], f"tier {spec['tier']}"))
+            given[entry["name"]] = (float(b), why)
+        if len({b for b, _ in given.values()}) > 1:
+            raise SweepError(f"sweep file {p.name}: protocol {version} gives every method the same budget of "
+                             f"simulated seconds; its learners' differ: "
+                             + ", ".join(f"{a} {b:g} s ({why})" for a, (b, why) in given.items()))
     return spec
+
+
+def trial_budget_seconds(spec: Mapping[str, Any], entry: Mapping[str, Any]) -> float:
+    """The simulated seconds a learning entry of a checked protocol-2 sweep trains for: its
+    ``budget``, else the file's, else its tier's (:data:`seat_env.benchmark.BUDGETS`)."""
+    version = spec.get("protocol_version", protocol.PROTOCOL_VERSION)
+    if "budget" in entry:
+        return float(entry["budget"])
+    if "budget" in spec:
+        return float(spec["budget"])
+    return benchmark.budget_seconds(spec["tier"], version)
 
 
 def _training_config(entry: Mapping[str, Any], task: str, variant: Mapping[str, Any]) -> tuple[str, dict, dict]:
@@ -186,26 +246,46 @@ def _key(*parts: Any) -> str:
 
 
 def plan_trials(spec: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """Every trial of a checked sweep: reference policies once per task, learners per variant and seed."""
+    """Every trial of a checked sweep: reference policies once per task, learners per variant and seed.
+
+    A learned trial's ``budget`` is its decisions (SB3 ``total_timesteps``) and ``budget_seconds``
+    the simulated seconds they make: from protocol 2 on the file's seconds converted with the
+    trial's merged config (``decimation``, ``env_kwargs``) on the task's official id
+    (:func:`train.training.run_decisions`), a budget of no decision a ``SweepError`` naming the
+    trial; under protocol 1 the file's decisions (``budget_seconds`` None)."""
+    from .training import DEFAULTS, apply_overrides, merge_config, run_decisions
+
     refs = set(_baselines())
+    version = spec.get("protocol_version", protocol.PROTOCOL_VERSION)
+    in_decisions = benchmark.BUDGET_UNITS[version] == "decisions"
     trials = []
     for entry in spec["algorithms"]:
         name = entry["name"]
         for task in spec["tasks"]:
             if name in refs:
                 trials.append({"trial": _key(name, task), "algorithm": name, "variant": None, "task": task,
-                               "seed": None, "budget": 0, "kind": "reference"})
+                               "seed": None, "budget": 0, "budget_seconds": 0.0, "kind": "reference"})
                 continue
             variants = entry.get("variants") or {"default": {}}
             for vname, over in variants.items():
                 algo, cfg, overrides = _training_config(entry, task, over or {})
-                budget = int(entry.get("budget") or spec.get("budget") or protocol.BUDGETS[spec["tier"]])
+                label = algorithm_label({"algorithm": name, "variant": vname})
+                if in_decisions:
+                    seconds = None
+                    budget = int(entry.get("budget") or spec.get("budget")
+                                 or benchmark.PROTOCOL_BUDGETS[version][spec["tier"]])
+                else:
+                    seconds = trial_budget_seconds(spec, entry)
+                    try:
+                        merged = apply_overrides(merge_config(DEFAULTS, cfg), overrides)
+                        budget = run_decisions(protocol.task_id(task, version), merged, seconds)
+                    except (ValueError, TypeError) as exc:
+                        raise SweepError(f"trial {_key(label, task)}: {exc}") from None
                 for seed in spec["seeds"]:
-                    label = algorithm_label({"algorithm": name, "variant": vname})
                     trials.append({"trial": _key(label, task, f"s{seed}"),
                                    "algorithm": name, "variant": vname, "task": task, "seed": seed,
-                                   "budget": budget, "kind": "learned", "sb3_algo": algo, "base_config": cfg,
-                                   "overrides": overrides})
+                                   "budget": budget, "budget_seconds": seconds, "kind": "learned", "sb3_algo": algo,
+                                   "base_config": cfg, "overrides": overrides})
     keys = [t["trial"] for t in trials]
     dup = sorted({k for k in keys if keys.count(k) > 1})
     if dup:
@@ -284,10 +364,11 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
     task = trial["task"]
     env_id = protocol.task_id(task)
     earlier = 0.0
+    experience: dict[str, Any] = {"simulated_seconds": 0.0, "decisions": 0, "gradient_steps": 0, "learning_curve": None}
     if trial["kind"] == "reference":
         policy, algo = trial["algorithm"], None
     else:
-        from .training import train
+        from .training import learning_curve, train
 
         run_dir = trial_dir(out_dir, trial["trial"])
         best = train(trial["sb3_algo"], env_id, trial["base_config"], seed=int(trial["seed"]),
@@ -300,11 +381,14 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
             earlier = None
         else:
             earlier = float(meta["wall_time_s"]) - float(meta["wall_time_s_last_run"])
+        experience = {"simulated_seconds": float(meta["simulated_seconds"]), "decisions": int(meta["decisions"]),
+                      "gradient_steps": int(meta["gradient_steps"]), "learning_curve": learning_curve(run_dir)}
     records = protocol.evaluate_task(task, policy, split, algo=algo, policy_name=trial["trial"],
                                      env_kwargs=eval_env_kwargs)
     sc = protocol.score_cells(task, records, *anchors_of(reference))
     return {"trial": trial["trial"], "algorithm": trial["algorithm"], "variant": trial["variant"], "task": task,
-            "env_id": env_id, "seed": trial["seed"], "budget": trial["budget"], "split": split,
+            "env_id": env_id, "seed": trial["seed"], "budget": trial["budget"],
+            "budget_seconds": trial.get("budget_seconds"), **experience, "split": split,
             "protocol_version": protocol.PROTOCOL_VERSION,
             "config": trial.get("overrides") or {}, "eval_env_kwargs": dict(eval_env_kwargs),
             "versions": _versions(), "wall_time_s": (earlier or 0.0) + time.perf_counter() - t0,
@@ -599,7 +683,7 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
 
                 rec = {"status": "error", "trial": t["trial"], "algorithm": t["algorithm"], "variant": t["variant"],
                        "task": t["task"], "seed": t["seed"], "budget": t["budget"],
-                       "protocol_version": protocol.PROTOCOL_VERSION,
+                       "budget_seconds": t.get("budget_seconds"), "protocol_version": protocol.PROTOCOL_VERSION,
                        "error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(limit=8)}
             tune.report({"line": json.dumps(rec, default=str)})
 

@@ -38,6 +38,8 @@ Re-running with the same ``--out`` after an interruption resumes from the newest
 checkpoint (model, normalisation statistics and, for SAC/TD3, the replay buffer when saved;
 an unreadable checkpoint is skipped with a warning) with ``reset_num_timesteps=False``. Budgets (``total_timesteps``) count agent decisions summed over
 envs (SB3's ``num_timesteps``); with ``decimation: k`` each decision is ``k`` physics steps.
+``simulated_seconds`` (``--simulated-seconds``) gives the budget as the protocol does, in simulated
+seconds of experience summed over the envs (:func:`seat_env.benchmark.budget_decisions` converts it).
 """
 
 from __future__ import annotations
@@ -68,7 +70,8 @@ from .overrides import apply_overrides, parse_overrides
 __all__ = ["train", "main", "DEFAULTS", "load_config", "merge_config", "apply_overrides", "parse_overrides",
            "default_config_path", "build_vec_env", "latest_checkpoint", "checkpoints", "baseline_reference",
            "TRAIN_SEED_STRIDE", "EVAL_SEED_MIN", "EVAL_SEED_MAX", "WALL_TIME_LEDGER", "ADDED_KEYS",
-           "source_revision", "ALGOS", "ALGO_SOURCES", "ON_POLICY", "JAX_ALGOS", "MissingExtraError"]
+           "source_revision", "ALGOS", "ALGO_SOURCES", "ON_POLICY", "JAX_ALGOS", "MissingExtraError",
+           "gradient_steps", "learning_curve", "run_decisions"]
 
 #: The algorithms of ``seat-env train``: ``{name: (module, class, extra)}``, the class imported from
 #: the module, which the ``seat_env[extra]`` install provides. ``sbx_*`` are SBX's JAX versions
@@ -465,7 +468,7 @@ def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool, clock: _Tr
 
 
 def _callbacks(out: Path, cfg: Mapping[str, Any], eval_env: Any, n_envs: int, progress: bool, best_so_far: float,
-               clock: _TrainingClock):
+               clock: _TrainingClock, earlier: Mapping[str, list] | None = None):
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
     class SaveBest(BaseCallback):
@@ -513,15 +516,30 @@ def _callbacks(out: Path, cfg: Mapping[str, Any], eval_env: Any, n_envs: int, pr
                            log_path=str(out / "eval"), best_model_save_path=None, deterministic=True,
                            callback_on_new_best=SaveBest(), verbose=0, warn=False)
     eval_cb.best_mean_reward = best_so_far
+    for key, values in (earlier or {}).items():  # a resumed run's evaluations stay in eval/evaluations.npz
+        setattr(eval_cb, key, list(values))
     ck = cfg["checkpoint"]
     ckpt_cb = Checkpoint(max(int(ck["freq"]) // n_envs, 1), bool(ck.get("save_replay_buffer")))
     return [ckpt_cb, eval_cb, Progress()]
 
 
 # --------------------------------------------------------------------------- train
+def run_decisions(env_id: str, cfg: Mapping[str, Any], simulated_seconds: float) -> int:
+    """The decisions (SB3 ``total_timesteps``, summed over the envs) that give a run of config
+    ``cfg`` (merged, with ``decimation`` and ``env_kwargs``) ``simulated_seconds`` of experience on
+    ``env_id``: :func:`seat_env.benchmark.budget_decisions`."""
+    return benchmark.budget_decisions(simulated_seconds, env_id, int(cfg.get("decimation", 1)),
+                                      cfg.get("env_kwargs") or {})
+
+
 def _run_config(algo: str, env_id: str, config: Mapping[str, Any] | None, seed: int, total_timesteps: int | None,
-                overrides: Sequence[str] | Mapping[str, Any] | None) -> tuple[str, str, str, dict[str, Any]]:
-    """``(algo, env id, task, config)`` of a run: the config merged over DEFAULTS, overridden and checked."""
+                overrides: Sequence[str] | Mapping[str, Any] | None,
+                simulated_seconds: float | None = None) -> tuple[str, str, str, dict[str, Any]]:
+    """``(algo, env id, task, config)`` of a run: the config merged over DEFAULTS, overridden and checked;
+    ``simulated_seconds`` (not with ``total_timesteps``) sets ``total_timesteps`` to its decisions."""
+    if total_timesteps is not None and simulated_seconds is not None:
+        raise ValueError(f"give the budget as total_timesteps ({total_timesteps!r}) or as simulated_seconds "
+                         f"({simulated_seconds!r}), not both")
     algo = algo.lower()
     if algo not in ALGOS:
         raise ValueError(f"algo must be one of {list(ALGOS)}, got {algo!r}")
@@ -531,8 +549,12 @@ def _run_config(algo: str, env_id: str, config: Mapping[str, Any] | None, seed: 
         raise ValueError(f"config is for algo {cfg['algo']!r}, not {algo!r}")
     cfg.pop("algo", None)
     cfg.pop("env", None)
+    _check_config(cfg, seed)  # decimation and the rest named before the budget is converted with them
+    if simulated_seconds is not None:
+        cfg["total_timesteps"] = run_decisions(env_id, cfg, simulated_seconds)
     cfg["total_timesteps"] = int(cfg["total_timesteps"] if total_timesteps is None else total_timesteps)
-    _check_config(cfg, seed)
+    if cfg["total_timesteps"] < 1:
+        raise ValueError(f"total_timesteps must be a positive int, got {cfg['total_timesteps']!r}")
     return algo, env_id, task, cfg
 
 
@@ -674,11 +696,62 @@ def _resume_model(algo: str, cfg: Mapping[str, Any], venv: Any, out: Path, seed:
     return None
 
 
+def gradient_steps(model: Any) -> int:
+    """The minibatch gradient steps a model has taken over its run (resumes included: SB3 saves the
+    count with the model). Off-policy algorithms: SB3's ``_n_updates`` (one per sampled minibatch;
+    TD3's delayed actor updates not counted apart). PPO (and RecurrentPPO): ``_n_updates`` counts
+    epochs, each ``ceil(n_steps·n_envs / batch_size)`` minibatches (an upper bound where a
+    ``target_kl`` stopped an epoch early)."""
+    n = int(getattr(model, "_n_updates", 0) or 0)
+    if all(hasattr(model, a) for a in ("n_epochs", "n_steps", "batch_size")) and not hasattr(model, "replay_buffer"):
+        rollout = int(model.n_steps) * int(model.n_envs)
+        batch = int(model.batch_size or rollout)
+        n *= -(-rollout // batch)
+    return n
+
+
+def learning_curve(out_dir: str | Path) -> dict[str, list[float]] | None:
+    """A run's training-time evaluations (``eval/evaluations.npz``, the held-out training-eval
+    seeds) against the simulated seconds of experience at each:
+    ``{"simulated_seconds": [...], "decisions": [...], "mean_return": [...]}``; ``None`` when no
+    evaluation ran or the run's ``best_model.json`` predates ``decision_period_s``."""
+    out = Path(out_dir)
+    path, meta_path = out / "eval" / "evaluations.npz", out / "best_model.json"
+    if not path.is_file() or not meta_path.is_file():
+        return None
+    period = json.loads(meta_path.read_text()).get("decision_period_s")
+    if period is None:
+        return None
+    with np.load(path) as data:
+        steps = np.asarray(data["timesteps"], dtype=np.int64)
+        returns = np.asarray(data["results"], dtype=float).reshape(len(steps), -1).mean(axis=1)
+    return {"simulated_seconds": [float(t) * float(period) for t in steps], "decisions": [int(t) for t in steps],
+            "mean_return": [float(r) for r in returns]}
+
+
+def _earlier_evaluations(out: Path, steps: int) -> dict[str, list] | None:
+    """The evaluations of ``eval/evaluations.npz`` up to ``steps`` (a resumed run's, which its new
+    EvalCallback would otherwise overwrite); None when there is none or it is unreadable."""
+    path = out / "eval" / "evaluations.npz"
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path) as data:
+            keep = np.asarray(data["timesteps"]) <= steps
+            return {"evaluations_timesteps": [int(t) for t in np.asarray(data["timesteps"])[keep]],
+                    "evaluations_results": [list(r) for r in np.asarray(data["results"])[keep]],
+                    "evaluations_length": [list(r) for r in np.asarray(data["ep_lengths"])[keep]]}
+    except (OSError, ValueError, KeyError) as exc:
+        print(f"warning: resume: {path} unreadable ({exc}); the learning curve starts at this attempt", file=sys.stderr)
+        return None
+
+
 def _finish_run(model: Any, out: Path, algo: str, env_id: str, cfg: Mapping[str, Any], seed: int,
                 clock: _TrainingClock) -> Path:
     """final_model, the last checkpoint, best_model (the final one when no evaluation ran) and
     best_model.json (with the run's training wall time: ``wall_time_s`` over all its attempts,
-    None when unknown, and ``wall_time_s_last_run``, this attempt's)."""
+    None when unknown, and ``wall_time_s_last_run``, this attempt's; its experience:
+    ``decisions``, ``decision_period_s``, ``simulated_seconds`` and ``gradient_steps``)."""
     _save_model(model, out / "final_model.zip")
     _save_checkpoint(model, out, bool(cfg["checkpoint"].get("save_replay_buffer")), clock)
     best = out / "best_model.zip"
@@ -686,8 +759,11 @@ def _finish_run(model: Any, out: Path, algo: str, env_id: str, cfg: Mapping[str,
         _save_model(model, best)
     meta = policy_meta(algo, env_id, cfg)
     attempt = clock.attempt()
+    period = benchmark.decision_period(env_id, int(cfg["decimation"]), cfg["env_kwargs"])
     meta.update({"num_timesteps": int(model.num_timesteps), "seed": int(seed),
-                 "wall_time_s": clock.total(attempt), "wall_time_s_last_run": attempt})
+                 "wall_time_s": clock.total(attempt), "wall_time_s_last_run": attempt,
+                 "decisions": int(model.num_timesteps), "decision_period_s": period,
+                 "simulated_seconds": int(model.num_timesteps) * period, "gradient_steps": gradient_steps(model)})
     if (out / "best.json").exists():
         best_rec = json.loads((out / "best.json").read_text())
         meta["best_mean_reward"] = best_rec["best_mean_reward"]
@@ -699,10 +775,13 @@ def _finish_run(model: Any, out: Path, algo: str, env_id: str, cfg: Mapping[str,
 def train(algo: str, env_id: str, config: Mapping[str, Any] | None = None, seed: int = 0,
           total_timesteps: int | None = None, out_dir: str | Path = "runs/train",
           overrides: Sequence[str] | Mapping[str, Any] | None = None, progress: bool = True,
-          verbose: int = 1) -> Path:
+          verbose: int = 1, simulated_seconds: float | None = None) -> Path:
     """Train (or resume) one agent; returns the path of the best model (``out_dir/best_model.zip``).
 
     ``config`` is merged over :data:`DEFAULTS`, then ``overrides`` (dotted keys) are applied.
+    The budget: ``total_timesteps`` decisions, or ``simulated_seconds`` of experience summed over
+    the envs (converted with the merged config's ``decimation`` and ``env_kwargs``:
+    :func:`run_decisions`), not both; neither: the config's ``total_timesteps``.
     An ``out_dir`` that already holds a checkpoint of the same run (same algo, env, seed and
     config, a key of :data:`ADDED_KEYS` its config.yaml predates counting as that key's old
     behaviour) is resumed from its newest readable checkpoint; a different run in it raises
@@ -712,7 +791,7 @@ def train(algo: str, env_id: str, config: Mapping[str, Any] | None = None, seed:
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
 
-    algo, env_id, task, cfg = _run_config(algo, env_id, config, seed, total_timesteps, overrides)
+    algo, env_id, task, cfg = _run_config(algo, env_id, config, seed, total_timesteps, overrides, simulated_seconds)
     if algo in JAX_ALGOS:
         _limit_xla_threads(int(cfg["torch_threads"]))
     _algo_class(algo)  # a missing extra is named before anything is written
@@ -740,7 +819,8 @@ def train(algo: str, env_id: str, config: Mapping[str, Any] | None = None, seed:
     if resumed and (out / "best.json").exists():
         best_so_far = float(json.loads((out / "best.json").read_text())["best_mean_reward"])
     clock = _TrainingClock(out, int(model.num_timesteps) if resumed else None)
-    callbacks = _callbacks(out, cfg, eval_env, int(cfg["num_envs"]), progress, best_so_far, clock)
+    earlier = _earlier_evaluations(out, int(model.num_timesteps)) if resumed else None
+    callbacks = _callbacks(out, cfg, eval_env, int(cfg["num_envs"]), progress, best_so_far, clock, earlier)
     remaining = int(cfg["total_timesteps"]) - int(model.num_timesteps)
     try:
         if remaining > 0:
@@ -763,7 +843,13 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--config", default=None, metavar="FILE.yaml",
                     help="default: train/configs/<algo>_<paperseat|truckseat>.yaml")
     ap.add_argument("--seed", type=int, default=0, help="0..49; training env i starts from seed 100*seed+i")
-    ap.add_argument("--total-timesteps", type=int, default=None, help="default: the config's total_timesteps")
+    budget = ap.add_mutually_exclusive_group()
+    budget.add_argument("--total-timesteps", type=int, default=None,
+                        help="budget in agent decisions summed over the envs (default: the config's total_timesteps)")
+    budget.add_argument("--simulated-seconds", type=float, default=None, metavar="S",
+                        help="budget in simulated seconds of experience summed over the envs, as the protocol's "
+                             "tiers (seat_env.benchmark.BUDGETS): decisions = round(S / (control_period x "
+                             "decimation))")
     ap.add_argument("--out", required=True, metavar="DIR", help="output folder; re-run with the same DIR to resume")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="config override with a dotted key, VALUE parsed as YAML (repeatable), "
@@ -780,7 +866,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         path = Path(args.config) if args.config else default_config_path(args.algo, args.env)
         config = load_config(path)
         best = train(args.algo, args.env, config, seed=args.seed, total_timesteps=args.total_timesteps,
-                     out_dir=args.out, overrides=args.set, progress=not args.no_progress, verbose=0 if args.quiet else 1)
+                     out_dir=args.out, overrides=args.set, progress=not args.no_progress, verbose=0 if args.quiet else 1,
+                     simulated_seconds=args.simulated_seconds)
     except KeyboardInterrupt:
         print(f"seat-env train: interrupted; re-run with --out {args.out} to resume from the last checkpoint",
               file=sys.stderr)

@@ -6,7 +6,8 @@
 #   agent's 200 Hz, oldest first, zero-padded at an episode's start). The only change: what
 #   the agent sees. Sensor noise and the actuator delay of TruckSeatRandom, and the road's
 #   broadband input, are what a single observation cannot filter or predict.
-# The short tier, every official task, training seeds 0-4, test seeds, so that its results line
+# The short tier (250 s of simulated experience: 50 000 decisions at 200 Hz, as protocol 1's short
+# tier gave SAC), every official task, training seeds 0-4, test seeds, so that its results line
 # up with sac_residual's in docs/results/residual_variants.
 name: residual_history
 tier: short

@@ -8,7 +8,8 @@
 #   20 Hz is the edge of the chattering metric's band (its high-pass, and hp_cutoff_hz's
 #   default): the agent's 200 Hz held steps reach the valve smoothed, while the Wk comfort band
 #   (weighted most at 4-12.5 Hz) stays within the filter's pass band.
-# The short tier, every official task, training seeds 0-4, test seeds, so that its results line
+# The short tier (250 s of simulated experience: 50 000 decisions at 200 Hz, as protocol 1's short
+# tier gave SAC), every official task, training seeds 0-4, test seeds, so that its results line
 # up with sac_residual's in docs/results/residual_variants.
 name: residual_lowpass
 tier: short

@@ -1,4 +1,5 @@
-# The protocol's standard tier (300 000 decisions) for residual PPO with the conservative recipe of
+# The protocol's standard tier (1 500 s of simulated experience: 1 500 000 decisions at 1 kHz;
+# protocol 1's was 300 000 decisions, docs/results/residual_standard) for residual PPO with the conservative recipe of
 # train/sweeps/residual_variants.yaml (docs/results.md, "Residual variants"): does a longer budget
 # move it past smc_qft? Every official task, training seeds 0-4, test seeds.
 name: residual_standard

@@ -1,5 +1,7 @@
 # What a researcher tries next when residual PPO does not beat smc_qft (docs/results.md,
-# "Residual variants"): the short tier, every official task, training seeds 0-4, test seeds.
+# "Residual variants"): the short tier (250 s of simulated experience for each learner: 250 000
+# decisions of PPO at 1 kHz, 50 000 of SAC at 200 Hz; protocol 1's short tier was 50 000 decisions
+# for both), every official task, training seeds 0-4, test seeds.
 # * ppo_residual[conservative]: the recipe of ppo_residual_paperseat.yaml on every task: a
 #   smaller correction (5 % of the valve range instead of 20 %), the actor's mean layer zeroed
 #   (the agent starts exactly at smc_qft), smc_qft's action in the observation, plain Gaussian

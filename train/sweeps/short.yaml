@@ -1,7 +1,10 @@
-# The published sweep (docs/results.md): the protocol's short tier (50 000 decisions) on every
+# The protocol's short tier (250 s of simulated experience summed over the training envs, the same
+# for every method: 250 000 decisions of PPO at 1 kHz, 50 000 of SAC and TD3 at 200 Hz) on every
 # official task, training seeds 0-4, scored on the test seeds, plus the six reference policies.
-# Its trials recorded 4.6 h of one worker on the 2-core VM (docs/results.md, "Cost"): the off-policy learners (SAC, TD3) take one
-# gradient step per 16 decisions here (their configs' 1 per 4 would triple the sweep's cost);
+# Under protocol 1 (short tier: 50 000 decisions, so PPO saw 50 s) it was the published sweep of
+# docs/results.md (docs/results/short, 4.6 h of one worker on the 2-core VM); at protocol 2's
+# short tier PPO's trials take about 5x as long. The off-policy learners (SAC, TD3) take one
+# gradient step per 16 decisions here (their configs' 1 per 4 would triple their cost);
 # PPO and residual PPO run their configs as shipped. The protocol's standard tier is
 # train/sweeps/standard.yaml.
 name: short

@@ -1,5 +1,5 @@
 # Smoke sweep (the default test suite runs it, with a resume): 2 algorithms x 1 task x 2 seeds x
-# 2000 decisions, 0.5 s episodes. Its scores are NOT the protocol's (short episodes, tiny budget).
+# 2 s of simulated experience (the smoke tier: 2000 decisions at 1 kHz over the 4 envs), 0.5 s episodes. Its scores are NOT the protocol's (short episodes, tiny budget).
 # The task is PaperSeat: on a cold numba cache (as in CI) the seat-only kernels compile faster than the
 # truck's (seat_env/_jit.py: 9.0-9.4 s against 11.5 s for a first TruckSeat env); every env of this file
 # has fewer than 8 envs, so none compiles the vectorised truck kernel (~90 s cold).

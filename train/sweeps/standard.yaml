@@ -1,8 +1,10 @@
 # The standard sweep of the protocol (docs/protocol.md): every learning method from scratch and as a
 # residual on smc_qft, on every official task, 5 training seeds, the standard budget, plus the
-# reference policies. SAC and TD3 run their configs' replay ratio (a gradient step per 4 decisions),
-# which makes them most of its cost; on the 2-core VM it runs in parts across days (resumable), on a
-# Ray cluster with --address (docs/protocol.md, "Why the standard tier stays at 300 000 decisions").
+# reference policies. The standard tier is 1 500 s of simulated experience summed over the training
+# envs for every method (1 500 000 decisions of PPO at 1 kHz, 300 000 of SAC and TD3 at 200 Hz),
+# provisional until learning curves size it (docs/protocol.md, "Budgets, seeds and episodes").
+# SAC and TD3 run their configs' replay ratio (a gradient step per 4 decisions); on the 2-core VM
+# it runs in parts across days (resumable), on a Ray cluster with --address.
 name: standard
 tier: standard
 split: test
