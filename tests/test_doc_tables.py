@@ -80,10 +80,17 @@ def test_seat_env_docs_check_passes_on_the_committed_docs(capsys):
 
 
 def test_the_shipped_results_keep_their_sweep_file():
-    """A shipped results folder resumes only with the very sweep file it was run from (byte for byte)."""
-    for stamp in (ROOT / "docs" / "results").glob("*/sweep.yaml"):
-        source = ROOT / "train" / "sweeps" / stamp.name.replace("sweep.yaml", f"{stamp.parent.name}.yaml")
-        assert source.read_bytes() == stamp.read_bytes(), stamp.parent.name
+    """Every shipped results folder was run from the sweep file of its name: the same sweep (the
+    same YAML), its comments aside. The shipped results are protocol 1's, whose budgets counted
+    decisions; the files' comments now state protocol 2's budgets in simulated seconds (a
+    protocol-1 folder is not resumed under protocol 2: ``seat-env sweep`` refuses to mix versions)."""
+    import yaml
+
+    stamps = sorted((ROOT / "docs" / "results").glob("*/sweep.yaml"))
+    assert stamps
+    for stamp in stamps:
+        source = ROOT / "train" / "sweeps" / f"{stamp.parent.name}.yaml"
+        assert yaml.safe_load(source.read_text()) == yaml.safe_load(stamp.read_text()), stamp.parent.name
 
 
 def test_the_readme_is_a_front_door():
