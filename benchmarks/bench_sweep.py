@@ -1,6 +1,6 @@
 """Ray Tune scaling of ``seat-env sweep``: 8 equal trials on 1 and on 2 local Ray workers.
 
-Each trial is the same PPO run (TruckSeat-v1, ``BUDGET`` decisions, 1 s episodes, seed 0 for
+Each trial is the same PPO run (the official TruckSeat id, ``BUDGET`` decisions, 1 s episodes, seed 0 for
 every trial: equal work) plus the protocol evaluation of its model, as ``train/sweep.py`` runs
 it. Prints the wall time with ``--num-cpus 1`` and ``2`` and the speed-up's ratio to ideal
 linear scaling (2.0). Run it on a quiet machine: the figure measures the cores the trials get.
@@ -19,7 +19,7 @@ from pathlib import Path
 from _common import machine_info  # noqa: E402  (sibling module of the scripts)
 
 TEMPLATE = """name: bench_scaling
-budget: {budget}
+budget: {seconds!r}
 split: test
 tasks: [TruckSeat]
 seeds: [0]
@@ -41,6 +41,7 @@ def main() -> None:
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+    from seat_env import benchmark
     from train.sweep import run_sweep
 
     for line in machine_info():
@@ -50,7 +51,9 @@ def main() -> None:
     times = {}
     with tempfile.TemporaryDirectory() as tmp:
         spec = Path(tmp) / "bench.yaml"
-        spec.write_text(TEMPLATE.format(budget=args.budget, variants=variants))
+        # a sweep's budget is simulated seconds: BUDGET decisions of PPO (no decimation) on the task
+        seconds = args.budget * benchmark.decision_period(benchmark.task_id("TruckSeat"))
+        spec.write_text(TEMPLATE.format(seconds=seconds, variants=variants))
         for cpus in (1, 2):
             t0 = time.perf_counter()
             res = run_sweep(spec, Path(tmp) / f"out{cpus}", num_cpus=cpus, progress=False)
