@@ -32,6 +32,7 @@ __all__ = [
     "TruckParams",
     "HydraulicParams",
     "ModelParams",
+    "RigParams",
     "parameter_table",
 ]
 
@@ -178,6 +179,22 @@ class HydraulicParams(_Validated):
     def oil_stiffness(self) -> float:
         """Hydraulic spring ``alpha·A²`` of the trapped oil (N/m)."""
         return self.alpha * self.piston_area**2
+
+
+@dataclass(frozen=True)
+class RigParams(_Validated):
+    """What the seat-test rig (``seat_env.dynamics.rig``) adds to the truck's seat: its end stops.
+
+    The truck model flags a stroke beyond ``SeatParams.stroke_limit`` but puts no force there;
+    on the shaker the low-frequency classes (EM1, EM2: about ±7.5 cm of platform travel) drive
+    the seat into its stops, so the rig models them as a one-sided elastic buffer.
+    """
+
+    end_stop_stiffness: float = _p(
+        1.0e5, "N/m",
+        "assumed: rubber buffer at the stroke limit; arrests a 75 kg load arriving at 0.5 m/s "
+        "within 14 mm (0.5 m v^2 = 0.5 k x^2); seat buffers: tens to a few hundred kN/m",
+    )
 
 
 @dataclass(frozen=True)

@@ -54,7 +54,7 @@ import numpy as np
 from gymnasium import spaces
 
 __all__ = ["Signals", "ForceToAction", "ForceCommand", "ActionRepeat", "PRESSURE_BANDWIDTH", "SPOOL_BANDWIDTH",
-           "PRESSURE_LIMIT_FRACTION", "DECISION_INTERVAL", "DECISION_PERIODS_KEY"]
+           "PRESSURE_LIMIT_FRACTION", "HYDRAULIC_MODELS", "DECISION_INTERVAL", "DECISION_PERIODS_KEY"]
 
 #: Default bandwidth ω_p of the inner loop's pressure loop (rad/s).
 PRESSURE_BANDWIDTH = 300.0
@@ -66,6 +66,9 @@ PRESSURE_LIMIT_FRACTION = 0.95
 DECISION_INTERVAL = 1
 #: ``info`` key of the number of control periods a wrapped step simulated.
 DECISION_PERIODS_KEY = "decision_periods"
+#: ``nominal_params["model"]`` of the tasks whose action is the servo-valve's spool command: the
+#: truck tasks and the seat-test rig (``SeatEnv/SeatTest-v0``); the others command a force.
+HYDRAULIC_MODELS = ("truck", "rig")
 #: Floor of the valve's pressure drop under the root (Pa): keeps the inversion finite at P_L → P_s.
 _MIN_PRESSURE_DROP = 1e3
 
@@ -100,7 +103,7 @@ class ForceToAction:
                  spool_bandwidth: float = SPOOL_BANDWIDTH):
         if pressure_bandwidth <= 0 or spool_bandwidth <= 0:
             raise ValueError("pressure_bandwidth and spool_bandwidth must be > 0 rad/s")
-        self.hydraulic = nominal["model"] == "truck"
+        self.hydraulic = nominal["model"] in HYDRAULIC_MODELS
         self.max_force = float(nominal["max_force"])
         self.omega_p = float(pressure_bandwidth)
         self.omega_v = float(spool_bandwidth)

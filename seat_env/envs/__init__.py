@@ -7,13 +7,13 @@ from .ids import parse_env_id
 
 __all__ = ["SeatEnv", "SeatVectorEnv", "SeatSimulation", "TaskConfig", "RewardWeights", "SensorNoise",
            "TASK_DEFAULTS", "TASK_VERSIONS", "make_config", "observation_table", "TERMINATION_PENALTY", "MAX_COST", "INFO_KEYS",
-           "TASK_IDS", "REGISTERED_IDS", "register_envs", "parse_env_id", "unbatch_info"]
+           "TASK_IDS", "REGISTERED_IDS", "RIG_IDS", "SeatTestEnv", "register_envs", "parse_env_id", "unbatch_info"]
 
 # The simulation modules import numba and scipy (about a second): they load on first use, so
 # ``import seat_env`` (registration) stays fast. Gymnasium imports them through the entry points.
 _LAZY = {"SeatSimulation": "core", "TERMINATION_PENALTY": "core", "MAX_COST": "core", "observation_table": "core",
          "SeatEnv": "seat_env", "INFO_KEYS": "seat_env", "SeatVectorEnv": "vector",
-         "unbatch_info": "vector"}
+         "unbatch_info": "vector", "SeatTestEnv": "seat_test"}
 
 
 def __getattr__(name: str):
@@ -26,6 +26,10 @@ def __getattr__(name: str):
 TASK_IDS = tuple(f"SeatEnv/{task}-v0" for task in TASK_DEFAULTS)
 #: Every registered id: version 0 of every task and the later versions of ``TASK_VERSIONS``.
 REGISTERED_IDS = TASK_IDS + tuple(f"SeatEnv/{task}-v{v}" for task, vs in TASK_VERSIONS.items() for v in vs)
+
+#: The seat-test rig's ids (ISO 10326-1; ``seat_env.envs.seat_test``): a test bench, not a
+#: benchmark task, so not among :data:`REGISTERED_IDS`.
+RIG_IDS = ("SeatEnv/SeatTest-v0",)
 
 
 def register_envs() -> None:
@@ -41,3 +45,6 @@ def register_envs() -> None:
             gym.register(id=env_id, entry_point="seat_env.envs.seat_env:SeatEnv",
                          vector_entry_point="seat_env.envs.vector:SeatVectorEnv",
                          kwargs=kwargs, disable_env_checker=False)
+    for env_id in RIG_IDS:
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point="seat_env.envs.seat_test:SeatTestEnv", disable_env_checker=False)
