@@ -193,7 +193,9 @@ def _markdown(cert: dict[str, Any]) -> str:
               f"Swept sine {d['band_hz'][0]:g}–{d['band_hz'][1]:g} Hz over {d['duration_s']:g} s with the "
               f"{d['load_mass_kg']:g} kg inert mass ({d['load']}); transmissibility in 1/{BANDS_PER_OCTAVE}-octave "
               f"bands.", "",
-              f"* resonance frequency: **{d['resonance_hz']:.2f} Hz**",
+              f"* resonance frequency: **{d['resonance_hz']:.2f} Hz**"
+              + (" (the band's edge: the largest |H| lies there, no resonance inside the band)"
+                 if d["resonance_hz"] in (d["frequency_hz"][0], d["frequency_hz"][-1]) else ""),
               f"* peak transmissibility: **{d['peak']:.2f}**",
               f"* end-stop hits during the sweep: {int(d['end_stop_hits'])}, max stroke {1e3 * d['max_stroke_m']:.1f} mm",
               "", "![transmissibility](transmissibility.png)", ""]

@@ -52,8 +52,8 @@ absolute positions a controller observes near zero.
 **Integrator.** RK4 with ``n_sub`` substeps per 1 ms control period, the spool command held
 (zero-order hold), as the truck (:data:`seat_env.envs.core.DEFAULT_SUBSTEPS`, 4).
 :func:`rig_substep_analysis` applies the truck's criterion (docs/model.md, "Integrator") to the
-rig: its stiffest eigenvalue (the valve–pressure pole near the relief setting) is met with
-n_sub = 4 at the 0.01 amplification-error tolerance.
+rig: its stiffest eigenvalue (the valve–pressure pole near the relief setting, about −2250 s⁻¹)
+is met by 3 substeps at the 0.01 amplification-error tolerance; the truck's 4 keep a margin.
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .._checks import check_finite
-from ..dynamics.rig import N_RIG_OUT, N_RIG_STATE, RIG_OUTPUT_NAMES, RIG_SUBSTEPS, pack_rig, platform_knots, rig_step
+from ..dynamics.rig import N_RIG_OUT, N_RIG_STATE, RIG_SUBSTEPS, _rig_step, pack_rig, platform_knots
 from ..metrics import end_stop_hits, seat_value
 from ..metrics.weighting import CausalWeighting, frequency_weighted
 from ..params import ModelParams, RigParams
@@ -59,7 +59,7 @@ RIG_DT = 1e-3
 #: Default record length (s): the length at which the class generator's r.m.s. is checked to
 #: ±5 % (docs/seat-test.md). Shorter records are for quick looks.
 DEFAULT_DURATION = 60.0
-#: The damping sweep's band (Hz): it brackets the chapter's seat resonance (about 0.55 Hz with
+#: The damping sweep's band (Hz): it brackets the chapter's seat resonance (about 0.45 Hz with
 #: 75 kg on the 1 kN/m, 0.4 kN·s/m suspension) and its isolation up to 5 Hz — the usual
 #: 0.5–5 Hz would start above that resonance.
 SWEEP_BAND_HZ = (0.2, 5.0)
@@ -181,6 +181,7 @@ class SeatTestEnv(gym.Env):
         self.out = np.zeros((N_RIG_OUT, 1))
         self._knots = np.zeros((4, 1))
         self._u = np.zeros(1)
+        self._one = np.zeros(1)
         self._seeded = False
         self._k = 0
 
@@ -225,23 +226,26 @@ class SeatTestEnv(gym.Env):
         kn = self._knots
         kn[0, 0], kn[1, 0], kn[2, 0], kn[3, 0] = self._z[k], self._v[k], self.platform_accel[k], self.platform_accel[k + 1]
         self._u[0] = applied * self.spool_travel
-        rig_step(self.state, self._col, kn, self._u, self.dt, self.n_sub, self.out)
+        # the compiled step itself: the arrays are the env's own, checked once at construction
+        _rig_step(self.state, self._col, kn, self._u, self.dt, self.n_sub, self.out)
         self._k = k = k + 1
         self._prev_action = applied
         o = self.out[:, 0]
         cushion, stroke = float(o[0]), float(o[4])
         self.cushion[k] = cushion
         self.strokes[k] = stroke
-        aw = float(self._wk.step(np.array([cushion]))[0])
-        bad = not (math.isfinite(cushion) and np.all(np.isfinite(self.state))) or abs(stroke) > NONPHYSICAL_DISPLACEMENT
+        self._one[0] = cushion
+        aw = float(self._wk.step(self._one)[0])
+        s = self.state[:, 0]
+        x_h, xdot_h, p_l, x_v = s.tolist()
+        bad = not math.isfinite(cushion + x_h + xdot_h + p_l + x_v) or abs(stroke) > NONPHYSICAL_DISPLACEMENT
         terminated = bool(bad)
         truncated = (not terminated) and k >= self.n_steps
         reward = TERMINATION_PENALTY if terminated else 1.0 / (1.0 + (aw / self.a_ref) ** 2)
-        s = self.state[:, 0]
-        info = {"t": k * self.dt, "platform_accel": float(o[3]), "cushion_accel": cushion, "x_h": float(s[0]),
-                "xdot_h": float(s[1]), "floor_position": float(o[1]), "floor_vel": float(o[2]), "stroke": stroke,
-                "actuator_force": float(o[5]), "end_stop_force": float(o[6]), "load_pressure": float(s[2]),
-                "spool_position": float(s[3]), "action_applied": applied, "action_clipped": applied != v,
+        info = {"t": k * self.dt, "platform_accel": float(o[3]), "cushion_accel": cushion, "x_h": x_h,
+                "xdot_h": xdot_h, "floor_position": float(o[1]), "floor_vel": float(o[2]), "stroke": stroke,
+                "actuator_force": float(o[5]), "end_stop_force": float(o[6]), "load_pressure": p_l,
+                "spool_position": x_v, "action_applied": applied, "action_clipped": applied != v,
                 "end_stop": abs(stroke) >= self.stroke_limit}
         if terminated or truncated:
             info["episode_metrics"] = self.episode_metrics()
