@@ -156,11 +156,20 @@ def _cmd_docs(argv: list[str]) -> int:
     return docs_main(argv)
 
 
-#: Subcommands with their own parser (train.sweep, train.report, train.doc_tables): name -> (handler, help).
+def _cmd_seat_test(argv: list[str]) -> int:
+    from .seat_test import main as seat_test_main
+
+    return seat_test_main(argv)
+
+
+#: Subcommands with their own parser (train.sweep, train.report, train.doc_tables, train.seat_test): name ->
+#: (handler, help).
 OWN_PARSER = {"sweep": (_cmd_sweep, "run a benchmark sweep on Ray Tune (docs/protocol.md)"),
               "report": (_cmd_report, "tables and plots of a sweep's results (docs/protocol.md)"),
               "docs": (_cmd_docs, "regenerate the tables of README.md and docs/ from their sources (--check: "
-                                  "only say which are stale)")}
+                                  "only say which are stale)"),
+              "seat-test": (_cmd_seat_test, "a policy on the ISO 10326-1 shaker rig: SEAT per input class and load, "
+                                            "the damping test, a certificate (docs/seat-test.md)")}
 
 
 def _parser() -> argparse.ArgumentParser:
