@@ -1,7 +1,7 @@
 """Reference policies of the seat benchmark and the QFT toolkit (``baselines.qft``).
 
 >>> import gymnasium as gym, seat_env, baselines
->>> env = gym.make("SeatEnv/PaperSeat-v1")
+>>> env = gym.make("SeatEnv/PaperSeat-v2")
 >>> policy = baselines.make("smc_qft", env)
 >>> obs, info = env.reset(seed=0)
 >>> policy.reset(info["nominal_params"])

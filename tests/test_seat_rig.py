@@ -146,7 +146,7 @@ def test_env_seat_value_is_the_linear_seats(case):
         h = _linear_seat(75.0, seat.k1, seat.c1, hy.oil_stiffness, hy.beta)
         # cushion / platform = 1 - m s^2 (s + beta) / (m s^3 + (m beta + c) s^2 + (c beta + k + oil) s + k beta)
         den = [75.0, 75.0 * hy.beta + seat.c1, seat.c1 * hy.beta + seat.k1 + hy.oil_stiffness, seat.k1 * hy.beta]
-        num = np.polysub(den, [75.0, 75.0 * hy.beta, 0.0, 0.0])
+        num = np.trim_zeros(np.polysub(den, [75.0, 75.0 * hy.beta, 0.0, 0.0]), "f")  # its s³ terms cancel
         sys_ = signal.StateSpace(*signal.tf2ss(num, den))
     env, info = _run(SeatTestEnv(input_class=cls, load="rigid_75", episode_duration=60.0, params=mp))
     seat_env_value = info["episode_metrics"]["seat_value"]
