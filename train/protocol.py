@@ -281,13 +281,15 @@ def episodes_needed(task: str, policy: str = REFERENCE, split: str = "validation
     return {"task": task_name(task), "episodes": need, "worst": worst, "pilot": pilot}
 
 
-def anchor_cells(task: str, version: int = PROTOCOL_VERSION, progress: bool = False) -> dict[str, Any]:
-    """The reference's and no control's test-cell means on a task (the shipped anchors' entry)."""
+def anchor_cells(task: str, split: str = "test", env_kwargs: Mapping[str, Any] | None = None,
+                 version: int = PROTOCOL_VERSION, progress: bool = False) -> dict[str, dict]:
+    """The score's anchors on a task's ``split``, ``{"reference": cells, "no_control": cells}``: the
+    reference policy's and no control's :func:`cell_means` (keys: the seat mass as a string,
+    ``"null"`` when drawn), as a sweep stores them and the shipped anchors file holds them."""
     out = {}
     for which, policy in (("reference", REFERENCE), ("no_control", NO_CONTROL)):
-        means = cell_means(evaluate_task(task, policy, "test", version=version, progress=progress))
-        out[which] = {("null" if k is None else str(k)): {"metrics": c["metrics"], "n": c["n"]}
-                      for k, c in means.items()}
+        recs = evaluate_task(task, policy, split, env_kwargs=env_kwargs, version=version, progress=progress)
+        out[which] = {("null" if k is None else str(k)): c for k, c in cell_means(recs).items()}
     return out
 
 
@@ -302,7 +304,8 @@ def write_anchors(version: int = PROTOCOL_VERSION, path: str | None = None, prog
     for task in PROTOCOL_TASKS[version]:
         if progress:
             print(f"[anchors] {task}: {REFERENCE} and {NO_CONTROL} on the test cells", flush=True)
-        tasks[task] = anchor_cells(task, version)
+        tasks[task] = {which: {key: {"metrics": c["metrics"], "n": c["n"]} for key, c in stored.items()}
+                       for which, stored in anchor_cells(task, version=version).items()}
     doc = {"source": f"python -m train.protocol anchors (protocol {version}: {REFERENCE} and {NO_CONTROL} on the "
                      f"test cells, seeds {SEED_BASE['test']} + j)",
            "reference_policy": REFERENCE, "no_control_policy": NO_CONTROL, "tasks": tasks}

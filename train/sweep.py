@@ -425,13 +425,8 @@ def read_results(out: str | os.PathLike) -> list[dict[str, Any]]:
 
 def reference_cells(task: str, split: str, eval_env_kwargs: Mapping[str, Any],
                     version: int = protocol.PROTOCOL_VERSION) -> dict[str, dict]:
-    """The score's anchors on a task, ``{"reference": cells, "no_control": cells}``: the reference
-    policy's and no control's cell means (keys: the seat mass as a string, ``"null"`` when drawn)."""
-    out = {}
-    for which, policy in (("reference", protocol.REFERENCE), ("no_control", protocol.NO_CONTROL)):
-        recs = protocol.evaluate_task(task, policy, split, env_kwargs=eval_env_kwargs, version=version)
-        out[which] = {("null" if k is None else str(k)): v for k, v in protocol.cell_means(recs).items()}
-    return out
+    """The score's anchors on a task (:func:`train.protocol.anchor_cells`), as ``OUT/reference.json`` keeps them."""
+    return protocol.anchor_cells(task, split, eval_env_kwargs, version)
 
 
 def cell_means_of(stored: Mapping[str, Any]) -> dict[Any, Any]:
