@@ -75,9 +75,9 @@ class SeatSimulation(ViewOwner):
     them (:class:`seat_env._views.ViewOwner`).
     """
 
-    _VIEWS = ("t", "steps", "prev_action", "floor_accel", "_noise_pos", "reference_shift", "excitation_shift", "state", "knots", "_knots_end", "out",
-              "_comfort_state", "_chatter_state", "delay", "_E", "_Z", "_info_one", "obs_one", "_args_one",
-              "_step_kernel", "_step_entry")
+    _VIEWS = ("t", "steps", "prev_action", "floor_accel", "_noise_pos", "reference_shift", "excitation_shift",
+              "state", "knots", "_knots_end", "out", "_comfort_state", "_chatter_state", "delay", "_E", "_Z",
+              "_info_one", "obs_one", "_args_one", "_step_kernel", "_step_entry")
 
     def __init__(self, config: TaskConfig, n_envs: int = 1):
         if isinstance(n_envs, (bool, np.bool_)) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
