@@ -345,3 +345,61 @@ def test_a_report_pools_two_commits_only_when_told(tmp_path):
     assert report.build_report(tmp_path, n_resamples=100, plots=False, allow_mixed=True)["markdown"]
     assert main(["report", str(tmp_path), "--no-plots", "--resamples", "100"]) == 2
     assert main(["report", str(tmp_path), "--no-plots", "--resamples", "100", "--allow-mixed"]) == 0
+
+
+KILL_SWEEP = """name: kill
+tier: smoke
+budget: 30
+split: test
+tasks: [PaperSeat]
+seeds: [0]
+eval_env_kwargs: {episode_duration: 0.5, t_reach: 0.25}
+algorithms:
+  - name: ppo
+    set: {num_envs: 4, env_kwargs.episode_duration: 0.5, algo_kwargs.n_steps: 250, algo_kwargs.batch_size: 250,
+          algo_kwargs.n_epochs: 2, eval.freq: 5000, eval.episodes: 1, eval.env_kwargs.episode_duration: 0.5,
+          checkpoint.freq: 2000, log_formats: [csv]}
+"""
+
+
+@pytest.mark.slow
+def test_a_killed_worker_s_trial_resumes_and_the_sweep_finishes(tmp_path):
+    """SIGKILL the Ray worker of a running trial once it has checkpointed: Ray Tune runs the trial
+    again (``TRIAL_RETRIES``), its training resumes from the checkpoint, and the sweep ends with the
+    trial's one ok line at its full budget."""
+    import signal
+    import threading
+    import time
+
+    psutil = pytest.importorskip("psutil")
+    pytest.importorskip("ray")
+    path = tmp_path / "kill.yaml"
+    path.write_text(KILL_SWEEP)
+    out = tmp_path / "out"
+    (trial,) = [t["trial"] for t in sweep.plan_trials(sweep.load_sweep(path))]
+    ckpt = sweep.trial_dir(out, trial) / "checkpoints"
+    killed: dict = {}
+
+    def kill_after_first_checkpoint():
+        deadline = time.monotonic() + 600
+        while time.monotonic() < deadline and not killed:
+            if ckpt.is_dir() and any(ckpt.glob("model_*_steps.zip")):
+                for p in psutil.process_iter(["cmdline"]):
+                    if "ImplicitFunc" in " ".join(p.info["cmdline"] or ()):  # the trainable's actor
+                        killed.update(pid=p.pid, at=time.time(), checkpoints=len(list(ckpt.glob("model_*.zip"))))
+                        p.send_signal(signal.SIGKILL)
+                        break
+            time.sleep(0.2)
+
+    killer = threading.Thread(target=kill_after_first_checkpoint, daemon=True)
+    killer.start()
+    res = sweep.run_sweep(path, out, num_cpus=1, progress=False)
+    killer.join(timeout=5)
+    assert killed, "the trial's worker was never found running"
+    lines = [json.loads(x) for x in (out / sweep.RESULTS).read_text().splitlines() if x]
+    mine = [r for r in lines if r["trial"] == trial]
+    assert res["done"] >= 1 and len(mine) == 1 and mine[0]["status"] == "ok"
+    assert mine[0]["decisions"] >= mine[0]["budget"] == 30_000  # trained to its budget after the kill
+    # killed mid-training: a checkpoint before the kill, and the next attempt's after it
+    times = sorted(p.stat().st_mtime for p in ckpt.glob("model_*_steps.zip"))
+    assert times[0] < killed["at"] < times[-1]

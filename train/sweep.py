@@ -467,6 +467,11 @@ def _reference_means(spec: Mapping[str, Any], out: Path) -> tuple[dict[str, dict
     return {t: have[t] for t in spec["tasks"] if t in have}, pending
 
 
+#: Times Ray Tune runs a trial again whose worker died (killed, out of memory, its node lost): the new
+#: attempt resumes the trial's training from its last checkpoint (``train.training.train``), so
+#: a dead worker costs the training since that checkpoint and the sweep still finishes.
+TRIAL_RETRIES = 2
+
 #: The file a running sweep holds an exclusive lock on, inside its ``--out`` (released by the OS
 #: when the process ends, however it ends: a dead sweep holds nothing).
 LOCK = ".sweep.lock"
@@ -720,9 +725,14 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
             run_config=tune.RunConfig(name=f"run-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}",
                                       storage_path=str(out / "ray_results"), callbacks=[_Lines()],
                                       stop=_StopAfter(), verbose=0,
-                                      failure_config=tune.FailureConfig(max_failures=0)))
+                                      failure_config=tune.FailureConfig(max_failures=TRIAL_RETRIES)))
         tuner.fit()
         collect(block=True)
+        lost = sorted(set(by_key) - ended)
+        if lost and progress and not (stop_after is not None and counts["done"] + counts["failed"] >= stop_after):
+            print(f"[sweep] {len(lost)} trial(s) ended without a result (their worker died {TRIAL_RETRIES + 1} times): "
+                  f"{', '.join(lost[:5])}{' ...' if len(lost) > 5 else ''}; re-run the sweep to resume them",
+                  file=sys.stderr, flush=True)
         return {**counts, "results": str(results_path)}
     finally:
         if started and shutdown:
