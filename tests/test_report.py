@@ -4,6 +4,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from train import report
@@ -120,3 +121,21 @@ def test_the_wall_time_column_leaves_out_incomplete_times():
             {"wall_time_s": 30.0}]
     assert report._mean_wall_time(recs) == "20"
     assert report._mean_wall_time(recs[1:2]) == "—"
+
+
+def test_learning_curves_are_the_iqm_over_seeds_at_the_points_every_seed_reached():
+    from train.protocol import iqm
+
+    def line(seed, returns):
+        x = [1000.0 * (k + 1) for k in range(len(returns))]
+        return {"algorithm": "ppo", "task": "TruckSeat", "seed": seed,
+                "learning_curve": {"simulated_seconds": x, "decisions": x, "mean_return": returns}}
+
+    runs = [line(0, [1.0, 2.0, 3.0]), line(1, [2.0, 4.0, 6.0]), line(2, [0.0, 1.0, 2.0]), line(3, [5.0, 5.0]),
+            {"algorithm": "ppo", "task": "TruckSeat", "seed": 4, "learning_curve": None}]  # a reference-like line
+    curves = report.learning_curves({"ppo": {"TruckSeat": runs}}, ["TruckSeat"], n_resamples=50)
+    c = curves["TruckSeat"]["ppo"]
+    assert c["seeds"] == 4 and c["simulated_seconds"] == [1000.0, 2000.0]  # seed 3 stopped at two points
+    assert c["iqm"] == pytest.approx([float(iqm(np.array(v))) for v in ([1, 2, 0, 5], [2, 4, 1, 5])])
+    assert all(lo <= m <= hi for lo, m, hi in zip(c["low"], c["iqm"], c["high"]))
+    assert report.learning_curves({"smc_qft": {"TruckSeat": [runs[-1]]}}, ["TruckSeat"]) == {}

@@ -179,6 +179,7 @@ def test_smoke_sweep_resumes_and_reports(tmp_path):
     assert main(["report", str(out), "--resamples", "200"]) == 0
     text = (out / "report" / "report.md").read_text()
     assert "ppo_residual" in text and (out / "report" / "performance_profile.png").is_file()
+    assert (out / "report" / "learning_curves.png").is_file() and "Protocol 2" in text
 
 
 @pytest.mark.slow

@@ -10,7 +10,9 @@ Writes ``DIR/report/report.md`` (and prints it) with
   ``smc_qft`` on all four target metrics), so the spread behind each interval is in view;
 
 and the plots ``interval_estimates.png``, ``probability_of_improvement.png``,
-``performance_profile.png`` and ``scores_<task>.png`` (per-task bars, one dot per seed).
+``performance_profile.png``, ``scores_<task>.png`` (per-task bars, one dot per seed) and, for
+lines that recorded one (protocol 2), ``learning_curves.png`` (the training-time evaluation
+return against simulated seconds, IQM over seeds with its interval).
 An algorithm is labelled by its sweep name and variant (``ppo``, ``ppo[lr1e-4]``).
 """
 
@@ -32,7 +34,7 @@ from .formatting import format_value
 from .sweep import algorithm_label, load_sweep, plan_trials, read_results
 
 __all__ = ["algorithm_label", "score_table", "better_on_all", "not_yet_run", "seed_table", "commits", "build_report",
-           "main"]
+           "learning_curves", "CURVE_RESAMPLES", "main"]
 
 
 def score_table(results: Sequence[Mapping[str, Any]]) -> tuple[list[str], dict[str, dict[str, list[dict]]]]:
@@ -174,9 +176,15 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
     ref = scores.get(protocol.REFERENCE)
     poi = {a: protocol.probability_of_improvement(s, ref, n_resamples=n_resamples)
            for a, s in scores.items() if ref is not None and a != protocol.REFERENCE}
+    (version,) = versions
+    what = (f"Score = geometric mean of the capped ratios to `{protocol.REFERENCE}` over "
+            f"{', '.join(protocol.SCORE_METRICS)} (reference = 1; an episode that ends early fails, score 0)"
+            if version == 1 else
+            f"Score between no control (`{protocol.NO_CONTROL}` = 0) and `{protocol.REFERENCE}` (= 1) over "
+            f"{', '.join(protocol.SCORE_METRICS)}: the worst log ratio in full plus the mean softened gain "
+            f"(seat_env.benchmark.task_score_v2; an episode that ends early scores at most 0)")
     lines = [f"# Benchmark results ({out})", "",
-             f"Protocol: docs/protocol.md. Score = geometric mean of the capped ratios to `{protocol.REFERENCE}` "
-             f"over {', '.join(protocol.SCORE_METRICS)} (reference = 1; an episode that ends early fails, score 0). "
+             f"Protocol{'' if version == 1 else f' {version}'}: docs/protocol.md. {what}. "
              f"Aggregates over (training seed, task): 95 % stratified-bootstrap CIs ({n_resamples} resamples).", ""]
     splits = sorted({r.get("split") for r in results if r.get("status") == "ok"})
     envs = sorted({r.get("env_id") for r in results if r.get("status") == "ok"})
@@ -230,10 +238,65 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
     files = []
     if plots and agg:
         files = _plots(rep, tasks, table, scores, agg, poi)
+        curves = learning_curves(table, tasks)
+        if curves:
+            files.append(_plot_learning_curves(rep, curves))
         lines += ["", "## Plots", ""] + [f"![{f.stem}]({f.name})" for f in files]
     md = "\n".join(lines) + "\n"
     (rep / "report.md").write_text(md, encoding="utf-8")
     return {"markdown": md, "files": [rep / "report.md", *files], "aggregates": agg, "poi": poi}
+
+
+#: Bootstrap resamples of each point of a learning curve's interval.
+CURVE_RESAMPLES = 500
+
+
+def learning_curves(table: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]], tasks: Sequence[str],
+                    n_resamples: int = CURVE_RESAMPLES) -> dict[str, dict[str, dict[str, list[float]]]]:
+    """Per task and learner, the training-time evaluations' mean return against simulated seconds
+    (each line's ``learning_curve``), over the training seeds: the IQM with its 95 % bootstrap
+    interval at every point that all of the learner's seeds reached
+    (``{task: {algorithm: {"simulated_seconds", "iqm", "low", "high", "seeds"}}}``)."""
+    out: dict[str, dict[str, dict[str, list[float]]]] = {}
+    for t in tasks:
+        for a, per in table.items():
+            runs = [r["learning_curve"] for r in per.get(t, []) if r.get("learning_curve")]
+            if not runs:
+                continue
+            n = min(len(c["simulated_seconds"]) for c in runs)  # the points every seed reached
+            x = runs[0]["simulated_seconds"][:n]
+            iqm, lo, hi = [], [], []
+            for k in range(n):
+                p, low, high = protocol.interval_estimates({a: [[c["mean_return"][k] for c in runs]]},
+                                                           n_resamples=n_resamples)[a]["IQM"]
+                iqm.append(p)
+                lo.append(low)
+                hi.append(high)
+            out.setdefault(t, {})[a] = {"simulated_seconds": list(x), "iqm": iqm, "low": lo, "high": hi,
+                                        "seeds": len(runs)}
+    return out
+
+
+def _plot_learning_curves(rep: Path, curves: Mapping[str, Mapping[str, Mapping[str, list]]]) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(curves), figsize=(4.2 * len(curves), 3.4), squeeze=False)
+    for ax, (t, per) in zip(axes[0], curves.items()):
+        for a, c in per.items():
+            ax.plot(c["simulated_seconds"], c["iqm"], label=f"{a} ({c['seeds']} seeds)")
+            ax.fill_between(c["simulated_seconds"], c["low"], c["high"], alpha=0.2)
+        ax.set_title(t)
+        ax.set_xlabel("simulated seconds of experience")
+        ax.set_ylabel("training-time evaluation return (IQM)")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = rep / "learning_curves.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def _plots(rep: Path, tasks: list[str], table: Mapping[str, Mapping[str, list]], scores: Mapping[str, list],
