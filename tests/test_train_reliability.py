@@ -40,6 +40,9 @@ def _comparable(rec: dict) -> dict:
 def _killed_run(out: Path, sig: int) -> subprocess.CompletedProcess:
     script = textwrap.dedent(f"""
         import os, signal
+        # a Ctrl-C raises KeyboardInterrupt, as in a terminal: a SIGINT ignored by the process that
+        # started this one (a test worker after Ray ran in it) would be inherited ignored
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         import baselines
         from train.evaluate import evaluate
 
