@@ -47,7 +47,7 @@ from seat_env.metrics import compute_time_stats
 from . import agents
 from .loading import SB3Policy, load_sb3
 
-__all__ = ["evaluate", "resolve_policy", "SB3Policy", "load_sb3", "to_jsonable", "TRACE_KEYS", "policy_label",
+__all__ = ["evaluate", "collect_episode_ends", "resolve_policy", "SB3Policy", "load_sb3", "to_jsonable", "TRACE_KEYS", "policy_label",
            "read_jsonl", "summarize", "episode_key"]
 
 #: Per-step signals kept for env 0 when ``record_trace=True`` (SI units, from the step info).
@@ -188,6 +188,22 @@ def _predict_fn(policy: Any) -> Any:
     return lambda obs, start: policy.predict(obs)
 
 
+def collect_episode_ends(info: Mapping[str, Any], term: np.ndarray, finished: np.ndarray, step: int, metrics: list,
+                         end_step: np.ndarray, terminated_first: np.ndarray) -> None:
+    """After a vector step whose ``info`` holds ``episode_metrics``: for every env whose first
+    episode just ended, its metrics, the step count and whether it terminated (the step's
+    ``term``); ``finished`` and the record arrays are updated in place. Later (autoreset) episodes
+    of an env that has finished are ignored."""
+    new = np.asarray(info["_episode_metrics"], dtype=bool) & ~finished
+    if new.any():
+        em = info["episode_metrics"]
+        for i in np.flatnonzero(new):
+            metrics[i] = {k: float(v[i]) for k, v in em.items()}
+            end_step[i] = step
+            terminated_first[i] = bool(term[i])
+        finished |= new
+
+
 def _run_chunk(env: Any, policy: Any, seeds: list[int], record_trace: bool, bar: Any) -> tuple[list[dict], dict | None]:
     n = env.num_envs
     predict = _predict_fn(policy)
@@ -216,14 +232,7 @@ def _run_chunk(env: Any, policy: Any, seeds: list[int], record_trace: bool, bar:
                 trace[k].append(float(info[k][0]))
         episode_start = term | trunc
         if "episode_metrics" in info:
-            new = np.asarray(info["_episode_metrics"], dtype=bool) & ~finished
-            if new.any():
-                em = info["episode_metrics"]
-                for i in np.flatnonzero(new):
-                    metrics[i] = {k: float(v[i]) for k, v in em.items()}
-                    end_step[i] = step
-                    terminated_first[i] = bool(term[i])
-                finished |= new
+            collect_episode_ends(info, term, finished, step, metrics, end_step, terminated_first)
         pending += 1
         if bar is not None and pending >= 250:
             bar.update(pending)

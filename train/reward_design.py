@@ -46,6 +46,8 @@ from seat_env.benchmark import (NO_CONTROL, REFERENCE, SCORE_METRICS, cells, see
                                 task_score_v2)
 from seat_env.envs import MAX_COST
 
+from .evaluate import collect_episode_ends
+
 __all__ = ["Spec", "TEACH_SIGMA", "REFERENCE_POLICIES", "NEAR_POLICIES", "CHECK_POLICIES",
            "Recording", "record", "offline_returns", "measure", "check_offline", "main"]
 
@@ -194,13 +196,7 @@ def _run_cell(env_id: str, specs: Sequence[Spec], episodes: int, seed0: int, env
             prev = action.copy()
             t += 1
             if "episode_metrics" in info:
-                new = np.asarray(info["_episode_metrics"], dtype=bool) & ~finished
-                em = info["episode_metrics"]
-                for i in np.flatnonzero(new):
-                    metrics[i] = {k: float(v[i]) for k, v in em.items()}
-                    steps[i] = t
-                    term_first[i] = bool(term[i])
-                finished |= new
+                collect_episode_ends(info, term, finished, t, metrics, steps, term_first)
     finally:
         env.close()
     return {"cols": cols, "n_steps": n_steps, "signals": sig, "steps": steps, "terminated": term_first,
