@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["check_finite", "action_array"]
+__all__ = ["check_finite", "action_array", "lean_action"]
 
 
 def check_finite(name: str, value: Any) -> float:
@@ -72,3 +72,17 @@ def _not_real(action: Any, expected: str, dtype: Any, why: str = "") -> str:
     """The message of the ``TypeError`` of an action that is not a real-valued array."""
     return (f"action must be a real-valued array of shape {expected}, got {action!r:.200} "
             f"({type(action).__name__}{'' if dtype is None else ', dtype ' + str(dtype)}{why})")
+
+
+def lean_action(action: Any) -> tuple[float, bool] | None:
+    """A single env's action checked without a numpy call (its step's lean path):
+    ``(value, clipped)`` for a ``(1,)`` float ``np.ndarray`` holding a finite value, clipped to
+    [-1, 1]; ``None`` for anything else (NaN and infinities included), which the env's full
+    check then converts, or refuses naming it."""
+    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
+        v = action.item()
+        if -1.0 <= v <= 1.0:  # NaN fails both comparisons
+            return v, False
+        if math.isfinite(v):
+            return (1.0 if v > 0.0 else -1.0), True
+    return None

@@ -127,6 +127,32 @@ def test_the_single_env_steps_through_its_one_specialisation_s_entry(env_id):
     assert copy.deepcopy(env).sim._step_entry is None  # a copy finds its own at its first step
 
 
+def test_the_rig_steps_through_its_fused_step_s_entry():
+    """The seat-test rig's single env calls the compiled entry of its fused step's one
+    specialisation for its arrays, as the truck envs do, and steps bit-identically to the
+    dispatcher's call (the vector env's path) on a copy; a copy finds its own entry."""
+    import copy
+
+    import numpy as np
+    from numba import typeof
+
+    from seat_env.envs.seat_test import SeatTestEnv, _rig_env_step
+
+    env = SeatTestEnv(episode_duration=2.0)
+    env.reset(seed=5)
+    twin = copy.deepcopy(env)
+    for k in range(40):
+        a = np.array([np.sin(0.3 * k) * 1.2], np.float32)  # some steps clipped
+        got = env.step(a)
+        twin._rigs.prev_action[0] = min(max(float(a[0]), -1.0), 1.0)
+        _rig_env_step(*twin._rigs._args)  # the dispatcher's call
+        assert np.array_equal(got[0], twin._rigs._obs[0]) and got[1] == twin._rigs._reward[0]
+    rigs = env._rigs
+    key = tuple(typeof(x) for x in rigs._args)
+    assert key in _rig_env_step.overloads and rigs._step_entry is _rig_env_step.overloads[key].entry_point
+    assert copy.deepcopy(env)._rigs._step_entry is None
+
+
 NRT_RUN = textwrap.dedent("""
     import sys
     import gymnasium as gym
@@ -163,7 +189,8 @@ def test_kernel_nrt_false_is_for_python_entries_only():
 #: env's kernel (by its dispatcher), N = 9 through the vectorised kernel, with NRT records, whose
 #: callees the single env's kernel shares.
 NRT_IDS = ["SeatEnv/TruckSeat-v2", "SeatEnv/PaperSeat-v2", "SeatEnv/TruckSeatRoad-v2", "SeatEnv/TruckSeatBump-v2",
-           "SeatEnv/TruckSeat-v2:2", "SeatEnv/PaperSeat-v2:2", "SeatEnv/TruckSeat-v2:9"]
+           "SeatEnv/SeatTest-v0", "SeatEnv/TruckSeat-v2:2", "SeatEnv/PaperSeat-v2:2", "SeatEnv/SeatTest-v0:2",
+           "SeatEnv/TruckSeat-v2:9"]
 
 
 def _check_nrt_counts(env: dict) -> None:

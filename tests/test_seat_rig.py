@@ -358,3 +358,56 @@ def test_vector_env_is_made_by_gymnasium_and_refuses_bad_input():
         SeatTestVectorEnv(num_envs=2, input_class="EM10")
     with pytest.raises(RuntimeError, match="before reset"):
         SeatTestVectorEnv(num_envs=2, episode_duration=2.0).step(np.zeros((2, 1)))
+
+
+@pytest.mark.parametrize("copier", ["copy", "deepcopy", "pickle"])
+@pytest.mark.parametrize("kind", ["single", "vector"])
+def test_copies_step_as_the_original_and_independently(kind, copier):
+    import copy
+    import pickle
+
+    from seat_env.envs.seat_test import SeatTestVectorEnv
+
+    clone = {"copy": copy.copy, "deepcopy": copy.deepcopy, "pickle": lambda e: pickle.loads(pickle.dumps(e))}[copier]
+    n = 1 if kind == "single" else 2
+    env = SeatTestEnv(input_class="EM6", episode_duration=1.2) if kind == "single" else \
+        SeatTestVectorEnv(num_envs=n, input_class="EM6", episode_duration=1.2)
+    env.reset(seed=5)
+
+    def act(t):
+        a = _actions(t, n).astype(np.float32)
+        return a[0] if kind == "single" else a
+
+    for t in range(300):  # the fused step's compiled entry bound, records part-written
+        env.step(act(t))
+    other, twin = clone(env), clone(env)
+    for t in range(100):  # stepping one copy with other commands touches neither the original nor its twin
+        other.step(-act(t))
+    for t in range(300, 1250):  # an episode's end included: the vector env's autoreset, the single env's reset
+        got, want = env.step(act(t)), twin.step(act(t))
+        np.testing.assert_array_equal(got[0], want[0])
+        assert [np.asarray(x).tolist() for x in got[1:4]] == [np.asarray(x).tolist() for x in want[1:4]]
+        assert json.dumps(got[4], default=str) == json.dumps(want[4], default=str)
+        if kind == "single" and (got[2] or got[3]):  # the next record's seed from each one's generator
+            np.testing.assert_array_equal(env.reset()[0], twin.reset()[0])
+            assert env.record_seed == twin.record_seed
+
+
+def test_the_rig_reads_actions_as_the_truck_envs_do():
+    torch = pytest.importorskip("torch")
+    base = SeatTestEnv(input_class="EM6", episode_duration=2.0)
+    base.reset(seed=2)
+    import copy
+
+    for action in (torch.tensor([0.4], requires_grad=True), [0.4], (0.4,), np.array([0.4], dtype=np.float64)):
+        env, twin = copy.deepcopy(base), copy.deepcopy(base)
+        value = np.asarray(action.detach() if isinstance(action, torch.Tensor) else action)
+        got, want = env.step(action), twin.step(value)  # each as its numpy value
+        np.testing.assert_array_equal(got[0], want[0])
+        assert got[1:4] == want[1:4] and got[4] == want[4]
+    clipped = copy.deepcopy(base).step(np.array([3.0], dtype=np.float32))[4]
+    assert clipped["action_clipped"] and clipped["action_applied"] == 1.0
+    with pytest.raises(TypeError, match="action"):
+        copy.deepcopy(base).step("up")
+    with pytest.raises(ValueError, match="finite"):
+        copy.deepcopy(base).step(np.array([np.inf], dtype=np.float32))

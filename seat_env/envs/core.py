@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import action_array
+from .._checks import action_array, lean_action
 from .._views import ViewOwner
 from ..dynamics.common import stage_hermite_table
 from ..dynamics.truck import SMALL_BATCH
@@ -307,17 +307,12 @@ class SeatSimulation(ViewOwner):
         compiled step is called through its entry for the env's own arrays
         (:func:`seat_env._jit.entry_point`).
         """
-        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
-            v = action.item()
-            if -1.0 <= v <= 1.0:  # NaN fails both comparisons
-                clipped = False
-            elif math.isfinite(v):
-                v, clipped = (1.0 if v > 0.0 else -1.0), True
-            else:
-                self.validate_actions(action)  # raises, naming the value
-        else:
+        lean = lean_action(action)
+        if lean is None:  # converted, or refused naming it
             a, c = self.validate_actions(action)
             v, clipped = a[0], bool(c[0])
+        else:
+            v, clipped = lean
         self._action_one[0] = v
         if self._external_excitation:
             self._sample_external()

@@ -36,8 +36,9 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .._checks import check_finite
-from .._jit import kernel
+from .._checks import action_array, check_finite, lean_action
+from .._jit import entry_point, kernel
+from .._views import IndependentCopy, ViewOwner
 from ..dynamics.rig import (N_RIG_OUT, N_RIG_STATE, RIG_OUTPUT_NAMES, RIG_STATE_NAMES, RIG_SUBSTEPS, _rig_step,
                             pack_rig, platform_knots)
 from ..metrics._kernels import sos_filter_into
@@ -140,14 +141,18 @@ _INFO_SIGNAL = {"platform_accel": "platform_accel", "cushion_accel": "cushion_ac
                 "actuator_force": "actuator_force", "end_stop_force": "end_stop_force",
                 "load_pressure": "load_pressure", "spool_position": "spool_position", "action_applied": "prev_action"}
 _ROW = {name: i for i, name in enumerate(_SIGNALS)}
+_INFO_ROWS = tuple((key, _ROW[src]) for key, src in _INFO_SIGNAL.items())
+_INFO_TEMPLATE = dict.fromkeys(RIG_INFO_KEYS)
 
 
-@kernel(python=True, error_model="numpy")
+@kernel(python=True, nrt=False, error_model="numpy")
 def _rig_env_step(state, params, knots, spool_cmd, dt, n_sub, out, z, v, a, k, applied, spool_travel,
-                  cushion, strokes, sos, zi, aw, a_ref, n_steps, nonphysical, penalty, reward, terminated, truncated):
+                  cushion, strokes, sos, zi, aw, a_ref, n_steps, nonphysical, penalty, reward, terminated, truncated,
+                  sig, obs_rows, obs_scale, obs_bound, obs):
     """One control period of every rig and its bookkeeping, in place: the platform knots of each
     rig's period ``k`` (held at its last period past the record's end), the kernel's step, the
-    records, the causal Wk-weighted cushion acceleration ``aw``, the reward and the end flags."""
+    records, the causal Wk-weighted cushion acceleration ``aw``, the reward, the end flags, the
+    signals ``sig`` and the observations ``obs`` (:func:`_rig_observe`)."""
     n = state.shape[1]
     for i in range(n):
         j = min(k[i], n_steps - 1)
@@ -166,12 +171,38 @@ def _rig_env_step(state, params, knots, spool_cmd, dt, n_sub, out, z, v, a, k, a
         terminated[i] = bad
         truncated[i] = (not bad) and j >= n_steps
         reward[i] = penalty if bad else 1.0 / (1.0 + (aw[i] / a_ref) ** 2)
+    _rig_observe(state, out, applied, terminated, sig, obs_rows, obs_scale, obs_bound, obs)
 
 
-class _Rigs:
+@kernel(python=True, error_model="numpy")
+def _rig_observe(state, out, applied, terminated, sig, obs_rows, obs_scale, obs_bound, obs):
+    """Every rig's signals (the rows of ``_SIGNALS``: its state, its outputs, the held action; the
+    last row, zero, untouched) into ``sig``, and its observation, each entry its signal over its
+    scale clipped to ±``obs_bound``, into ``obs``; a terminated rig's NaN entries read 0 (so the
+    observation stays in its Box whatever the state)."""
+    n_state, n_out = state.shape[0], out.shape[0]
+    for i in range(state.shape[1]):
+        for r in range(n_state):
+            sig[r, i] = state[r, i]
+        for r in range(n_out):
+            sig[n_state + r, i] = out[r, i]
+        sig[n_state + n_out, i] = applied[i]
+        for m in range(obs_rows.shape[0]):
+            x = sig[obs_rows[m], i] / obs_scale[m]
+            if x != x:
+                obs[i, m] = 0.0 if terminated[i] else x
+            else:
+                obs[i, m] = min(max(x, -obs_bound), obs_bound)
+
+
+class _Rigs(ViewOwner):
     """``n`` rigs of one configuration (the :class:`SeatTestEnv` parameters), stepped together by
     the batched kernel: what the single and the vector env are shells around. Row ``j`` of the
-    records (``platform_accel``, ``cushion``, ``strokes``; m/s², m) is rig ``j``'s episode."""
+    records (``platform_accel``, ``cushion``, ``strokes``; m/s², m) is rig ``j``'s episode.
+    Copies and pickles are independent and step bit-identically (the fused step's bound
+    arguments rebuilt on the copy: :class:`seat_env._views.ViewOwner`)."""
+
+    _VIEWS = ("_args", "_step_entry")
 
     def __init__(self, n: int, input_class: str, load: Any, episode_duration: float, params: ModelParams | None,
                  rig: RigParams | None, n_substeps: int, observation: str):
@@ -224,6 +255,17 @@ class _Rigs:
         self._term, self._trunc = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
         self._signals = np.zeros((len(_SIGNALS), n))  # the rows of _SIGNALS ("zero" stays 0)
         self._obs_rows = np.array([_ROW[_OBS_SIGNAL.get(name, name)] for name in self.observation_names])
+        self._obs = np.zeros((n, len(self.observation_names)), dtype=np.float32)
+        self._at_rest = np.zeros(n, dtype=bool)  # no rig terminated: what observe() reads
+        self._bind_views()
+
+    def _bind_views(self) -> None:
+        self._args = (self.state, self._col, self._knots, self._u, self.dt, self.n_sub, self.out, self._z, self._v,
+                      self.platform_accel, self.k, self.prev_action, self.spool_travel, self.cushion, self.strokes,
+                      self._wk._sos, self._wk.zi, self._aw, self.a_ref, self.n_steps, NONPHYSICAL_DISPLACEMENT,
+                      TERMINATION_PENALTY, self._reward, self._term, self._trunc, self._signals, self._obs_rows,
+                      self.obs_scale, OBS_BOUND, self._obs)
+        self._step_entry = None  # the fused step's compiled entry for these arrays, found at the first step
 
     def reset_rows(self, rows: Any, seeds: Any) -> None:
         """Rigs ``rows`` at rest on the platform at the start of the class's record ``seeds[i]``."""
@@ -248,17 +290,20 @@ class _Rigs:
 
     def step(self, applied: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every rig one period with the spool commands ``applied`` (normalised, in [-1, 1]):
-        ``(obs, reward, terminated, truncated)``, the last three this object's buffers. A rig past
-        its record's end is stepped on its last period (its shell resets it before it is read)."""
+        ``(obs, reward, terminated, truncated)``, all four this object's buffers. A rig past its
+        record's end is stepped on its last period (its shell resets it before it is read)."""
         self.prev_action[:] = applied
-        _rig_env_step(self.state, self._col, self._knots, self._u, self.dt, self.n_sub, self.out, self._z, self._v,
-                      self.platform_accel, self.k, self.prev_action, self.spool_travel, self.cushion, self.strokes,
-                      self._wk._sos, self._wk.zi, self._aw, self.a_ref, self.n_steps, NONPHYSICAL_DISPLACEMENT,
-                      TERMINATION_PENALTY, self._reward, self._term, self._trunc)
-        obs = self.observe()
-        if self._term.any():  # keep the observation in the Box whatever the state
-            obs[self._term] = np.nan_to_num(obs[self._term], nan=0.0)
-        return obs, self._reward, self._term, self._trunc
+        self.step_held()
+        return self._obs, self._reward, self._term, self._trunc
+
+    def step_held(self) -> None:
+        """:meth:`step` with the commands already in ``prev_action`` (the single env's lean path:
+        the fused step called through its compiled entry for this object's arrays,
+        :func:`seat_env._jit.entry_point`)."""
+        step = self._step_entry
+        if step is None:
+            step = self._step_entry = entry_point(_rig_env_step, self._args)
+        step(*self._args)
 
     def info_arrays(self) -> dict[str, np.ndarray]:
         """The step's :data:`RIG_INFO_KEYS`, one array of ``n`` each (after :meth:`step`)."""
@@ -270,19 +315,20 @@ class _Rigs:
     def info_row(self, j: int) -> dict[str, Any]:
         """:meth:`info_arrays` of rig ``j`` as Python numbers (the single env's ``info``)."""
         sig = self._signals[:, j].tolist()
-        info = {"t": int(self.k[j]) * self.dt, **{key: sig[_ROW[src]] for key, src in _INFO_SIGNAL.items()},
-                "action_clipped": bool(self._clipped[j]), "end_stop": abs(sig[_ROW["stroke"]]) >= self.stroke_limit}
-        return {key: info[key] for key in RIG_INFO_KEYS}
+        info = _INFO_TEMPLATE.copy()  # every key in order: none hashed or inserted per step
+        info["t"] = int(self.k[j]) * self.dt
+        for key, row in _INFO_ROWS:
+            info[key] = sig[row]
+        info["action_clipped"] = bool(self._clipped[j])
+        info["end_stop"] = abs(sig[_ROW["stroke"]]) >= self.stroke_limit
+        return info
 
     def observe(self) -> np.ndarray:
-        """``(n, n_obs)`` float32 observations of every rig, from the signals of its state now
-        (which the step's ``info`` then reads)."""
-        sig = self._signals
-        sig[:N_RIG_STATE] = self.state
-        sig[N_RIG_STATE:N_RIG_STATE + N_RIG_OUT] = self.out
-        sig[_ROW["prev_action"]] = self.prev_action
-        scaled = sig[self._obs_rows].T / self.obs_scale
-        return np.minimum(np.maximum(scaled, -OBS_BOUND), OBS_BOUND).astype(np.float32)
+        """``(n, n_obs)`` float32 observations of every rig (a new array), from the signals of
+        its state now (which the next ``info`` reads): a reset's; a step computes its own."""
+        _rig_observe(self.state, self.out, self.prev_action, self._at_rest, self._signals, self._obs_rows,
+                     self.obs_scale, OBS_BOUND, self._obs)
+        return self._obs.copy()
 
     def metrics(self, j: int) -> dict[str, float]:
         """SEAT and its parts over rig ``j``'s record so far (module docstring)."""
@@ -296,11 +342,13 @@ class _Rigs:
                 "end_stop_hits": float(end_stop_hits(self.strokes[j, :k], self.stroke_limit))}
 
     def commands(self, action: Any, shape: tuple[int, ...]) -> np.ndarray:
-        """The actions as finite spool commands clipped to [-1, 1] (a ``ValueError`` naming a
-        wrong shape or a non-finite value, the state unchanged); remembers which were clipped."""
-        a = np.asarray(action)
+        """The actions as finite spool commands clipped to [-1, 1], read as the truck envs read
+        theirs (:func:`seat_env._checks.action_array`: a ``TypeError`` naming a non-numeric one; a
+        ``ValueError`` naming a wrong shape or a non-finite value; the state unchanged); remembers
+        which were clipped."""
+        a = action_array(action, self.n)
         fits = a.size == 1 if self.n == 1 else a.shape in (shape, (self.n,))
-        if a.dtype.kind not in "fiu" or not fits:
+        if not fits:
             raise ValueError(f"action must have shape {shape}, got {np.shape(action)}")
         v = a.astype(np.float64).reshape(self.n)
         if not np.isfinite(v).all():
@@ -357,7 +405,7 @@ _PARAMETERS_DOC = """
 """
 
 
-class SeatTestEnv(gym.Env):
+class SeatTestEnv(IndependentCopy, gym.Env):
     """The shaker rig (module docstring): one rig of :class:`_Rigs`.
     {parameters}
     ``reset(seed=s)`` draws the class's record ``platform_acceleration(input_class,
@@ -410,15 +458,21 @@ class SeatTestEnv(gym.Env):
 
     def step(self, action):
         r = self._rigs
-        applied = r.commands(action, (1,))
+        lean = lean_action(action)
+        if lean is None:  # converted, or refused naming it
+            v, clipped = float(r.commands(action, (1,))[0]), bool(r._clipped[0])
+        else:
+            v, clipped = lean
         if not self._started or r.k[0] >= r.n_steps:
             raise RuntimeError("step() before reset() or after the episode ended: call reset()")
-        obs, reward, terminated, truncated = r.step(applied)
-        term, trunc = bool(terminated[0]), bool(truncated[0])
+        r.prev_action[0] = v
+        r._clipped[0] = clipped
+        r.step_held()
+        term, trunc = bool(r._term[0]), bool(r._trunc[0])
         info = r.info_row(0)
         if term or trunc:
             info["episode_metrics"] = r.metrics(0)
-        return obs[0], float(reward[0]), term, trunc, info
+        return r._obs[0].copy(), float(r._reward[0]), term, trunc, info
 
     def episode_metrics(self) -> dict[str, float]:
         """SEAT and its parts over the record so far (module docstring)."""
@@ -429,7 +483,7 @@ class SeatTestEnv(gym.Env):
         return self._rigs.nominal_params()
 
 
-class SeatTestVectorEnv(VectorEnv):
+class SeatTestVectorEnv(IndependentCopy, VectorEnv):
     """``num_envs`` rigs in one batched kernel call, with Gymnasium's next-step autoreset (an env
     that ended is reset by the next ``step``, which ignores its action and returns its first
     observation with reward 0); env ``i`` steps exactly as a :class:`SeatTestEnv` reset with the
@@ -485,8 +539,7 @@ class SeatTestVectorEnv(VectorEnv):
         applied = r.commands(actions, (n, 1))
         again = np.flatnonzero(self._autoreset)
         applied[again] = 0.0
-        obs, reward, terminated, truncated = r.step(applied)
-        reward, terminated, truncated = reward.copy(), terminated.copy(), truncated.copy()
+        obs, reward, terminated, truncated = (x.copy() for x in r.step(applied))
         live = np.flatnonzero(~self._autoreset)
         ended = live[(terminated | truncated)[live]]
         info: dict[str, Any] = {}
