@@ -68,7 +68,7 @@ __all__ = ["PROTOCOL_VERSION", "OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE
            "score", "protocol_version_of", "NO_CONTROL", "GAIN_SCALE", "SATURATION", "force_limit",
            "task_score_v2", "score_cells", "VERSIONS", "PROTOCOL_TASKS", "PROTOCOL_EPISODES", "MIN_EPISODES",
            "QUICK_EPISODES", "QUICK_DEFAULT_MASSES", "ALL_SPLITS", "anchors_path", "PROTOCOL_BUDGETS",
-           "BUDGET_UNITS", "budget_seconds", "decision_period", "budget_decisions", "score_replicates"]
+           "BUDGET_UNITS", "budget_seconds", "decision_period", "budget_decisions", "score_replicates", "rank_key"]
 
 #: The version of this protocol (its tasks, cells, seeds and score); recorded on every result line.
 PROTOCOL_VERSION = 2
@@ -484,6 +484,14 @@ def task_score_v2(task: str, policy: Mapping[Any, Mapping[str, float]], *, faile
     score = 1.0 - g / g_none
     return {"score": min(score, 0.0) if failed else score, "goodness": g, "ratios": ratios, "failed": bool(failed),
             "left_out": [{"cell": c, "metric": k} for c, k in left_out]}
+
+
+def rank_key(result: Mapping[str, Any]) -> tuple[bool, float]:
+    """How a choice ranks scored runs (a tuning search's trials and its defaults, ``train.select``'s
+    training seeds): every finished run above every failed one, then by ``score``. The score alone
+    would rank a failure above a finished run worse than no control: a failed run scores at most
+    0 (exactly 0 where its metrics are undefined), a finished one can score below 0."""
+    return (not bool(result["failed"]), float(result["score"]))
 
 
 def score_cells(task: str, policy: Sequence[Mapping[str, Any]] | Mapping[Any, Mapping[str, Any]],

@@ -57,6 +57,12 @@ def test_the_pick_is_the_best_validation_run_not_the_best_test_run(tmp_path):
     assert {"command", "wall_time_s", "machine", "seed"} <= set(meta)  # what train.agents' readers expect
 
 
+def test_a_seed_that_fails_on_validation_is_not_picked_over_one_that_finishes():
+    rows = [{"seed": 0, "validation_score": 0.0, "validation_failed": True},
+            {"seed": 1, "validation_score": -0.4, "validation_failed": False}]
+    assert S.select(rows)["seed"] == 1  # a failure's 0 is not better than a finished run's -0.4
+
+
 def test_no_runs_is_an_error_naming_them(tmp_path):
     out = _sweep(tmp_path, [1.0])
     with pytest.raises(ValueError, match="no finished 'sac' runs on 'TruckSeat'"):

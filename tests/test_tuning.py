@@ -209,7 +209,46 @@ def test_every_shipped_choice_was_searched_in_its_declared_space_and_its_edges_a
         assert entry["space"] == {k: list(v) for k, v in declared.items()}, (name, task, policy)
         assert len(entry["rows"]) == entry["trials"] == tuning.TUNING_TRIALS
         assert entry["search"] == tuning.TUNING_SEARCH, (name, task, policy)
+        assert tuning.ranked_alike(entry), (name, task, policy)  # no failed trial outranked a finished one
         edges = [k for k, v in entry["config"].items() if tuning.at_edge(policy, k, v)]
         if policy in tuning.SEARCH_SPACES:
             shown = table[(task, f"`{policy}_tuned`")]
             assert all(k in shown for k in edges) and (edges or shown == "—"), (task, policy, shown)
+
+
+def _entry(rows, default, **extra):
+    return {"rows": [{"config": {"x": i}, "score": sc, "failed": f} for i, (sc, f) in enumerate(rows)],
+            "default": {"score": default[0], "failed": default[1]}, **extra}
+
+
+def test_a_failed_trial_ranks_below_every_finished_one():
+    """A failure scores at most 0 (0 with undefined metrics); a finished run worse than no control
+    scores below 0. The search and the choice rank the finished run first (seat_env.benchmark.rank_key)."""
+    from seat_env.benchmark import rank_key
+
+    failed, finished = {"score": 0.0, "failed": True}, {"score": -2.5, "failed": False}
+    assert rank_key(finished) > rank_key(failed) and rank_key({"score": 0.1, "failed": False}) > rank_key(finished)
+    assert tuning.search_objective(failed) == float("-inf") and tuning.search_objective(finished) == -2.5
+    # entries searched on the score alone: kept where that order was the same, searched again where not
+    assert tuning.ranked_alike(_entry([(1.1, False), (0.0, True)], (1.0, False)))
+    assert tuning.ranked_alike(_entry([(1.1, False), (-0.4, False)], (1.0, False)))
+    assert not tuning.ranked_alike(_entry([(-0.3, False), (0.0, True)], (0.5, False)))
+    assert not tuning.ranked_alike(_entry([(0.2, False)], (0.0, True)))  # failed defaults above a trial
+    assert not tuning.ranked_alike(_entry([(0.0, True)], (0.0, True)))  # TPE saw scores, not -inf
+    assert tuning.ranked_alike(_entry([(0.0, True)], (0.0, True), ranking=tuning.TUNING_RANKING))
+    assert not tuning.ranked_alike(_entry([(1.0, False)], (0.0, False), ranking="score"))
+
+
+def test_an_entry_searched_with_failures_ranked_above_finished_trials_is_searched_again_and_not_shipped(tmp_path):
+    space = {k: list(v) for k, v in tuning.SEARCH_SPACES["skyhook"].items()}
+    base = {"config": {}, "validation_score": 0.0, "trials": 2, "space": space, "chosen": "default", "split": "validation",
+            "protocol_version": tuning.protocol.PROTOCOL_VERSION, "search": tuning.TUNING_SEARCH}
+    stale = {**base, **_entry([(-0.3, False), (0.0, True)], (0.0, True))}
+    (tmp_path / tuning.TUNED).write_text(json.dumps({"TruckSeat": {"skyhook": stale}}))
+    assert tuning._finished(tmp_path, "TruckSeat", "skyhook", 2, tuning.SEARCH_SPACES["skyhook"]) is None
+    with pytest.raises(ValueError, match="skyhook on TruckSeat was not searched as 'finished first, then score' ranks"):
+        tuning.ship(tmp_path, dest=tmp_path / "refs.json", learner_dest=tmp_path / "learners.json")
+    assert not (tmp_path / "refs.json").exists()
+    kept = {**base, **_entry([(0.4, False), (0.0, True)], (0.3, False))}
+    (tmp_path / tuning.TUNED).write_text(json.dumps({"TruckSeat": {"skyhook": kept}}))
+    assert tuning._finished(tmp_path, "TruckSeat", "skyhook", 2, tuning.SEARCH_SPACES["skyhook"]) == kept

@@ -26,7 +26,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from seat_env.benchmark import protocol_version_of
+from seat_env.benchmark import protocol_version_of, rank_key
 
 from . import protocol
 from .agents import AGENT_DIR
@@ -66,8 +66,8 @@ def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool
     """Every training seed's run of ``algorithm`` (its ``variant`` of the sweep file) on ``task`` in
     sweep ``out``, scored on the validation cells.
 
-    Returns ``[{"trial", "seed", "model", "validation_score", "validation_ratios", "test_score",
-    "test_ratios"}]`` by seed. The scores of a finished call are kept in ``out/selection.json`` and
+    Returns ``[{"trial", "seed", "model", "validation_score", "validation_failed", "validation_ratios",
+    "test_score", "test_ratios"}]`` by seed. The scores of a finished call are kept in ``out/selection.json`` and
     reused (a re-run evaluates only what is new).
     """
     out = Path(out)
@@ -101,14 +101,18 @@ def validation_scores(out: str | Path, algorithm: str, task: str, progress: bool
             atomic_write_text(store, json.dumps(cache, indent=1, default=float))
         v = cache[key]
         rows.append({"trial": r["trial"], "seed": r["seed"], "model": str(model), "validation_score": v["score"],
-                     "validation_ratios": v["ratios"], "test_score": r["score"], "test_ratios": r["ratios"],
+                     "validation_failed": bool(v["failed"]), "validation_ratios": v["ratios"], "test_score": r["score"],
+                     "test_ratios": r["ratios"],
                      "test_failed": r["failed"]})
     return rows
 
 
 def select(rows: Sequence[Mapping[str, Any]]) -> Mapping[str, Any]:
-    """The row with the best validation score (the lowest seed among equals)."""
-    return max(rows, key=lambda r: (r["validation_score"], -r["seed"]))
+    """The best row on the validation cells as the protocol ranks runs
+    (``seat_env.benchmark.rank_key``: finished runs above failed ones, then by score), the lowest
+    seed among equals."""
+    return max(rows, key=lambda r: (*rank_key({"score": r["validation_score"], "failed": r.get("validation_failed", False)}),
+                                    -r["seed"]))
 
 
 def ship(out: str | Path, task: str, algorithm: str, rows: Sequence[Mapping[str, Any]],
@@ -136,7 +140,7 @@ def ship(out: str | Path, task: str, algorithm: str, rows: Sequence[Mapping[str,
                     "the test cells never used for the choice",
             "validation_cells": validation_tag(task, _version_of([sweep_rec])),
             "chosen_seed": best["seed"],
-            "per_seed": [{k: r[k] for k in ("seed", "validation_score", "test_score", "test_failed")} for r in rows],
+            "per_seed": [{k: r[k] for k in ("seed", "validation_score", "validation_failed", "test_score", "test_failed")} for r in rows],
             "test_score_of_chosen": best["test_score"], "test_ratios_of_chosen": best["test_ratios"],
             "test_score_across_seeds": {name: list(v) for name, v in est.items()},
             "note": "the across-seed test distribution is what this method gives; the chosen run is one draw of it",

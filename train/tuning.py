@@ -31,11 +31,12 @@ import sys
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from seat_env.benchmark import rank_key
 from seat_env.wrappers import PRESSURE_BANDWIDTH
 
 from . import protocol
 
-__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "validation_score",
+__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "validation_score",
            "tune_policy", "ship", "main"]
 
 #: Log-uniform ``(low, high)`` ranges of each method's constructor options: each spans the
@@ -89,6 +90,10 @@ TUNING_SPLIT = "validation"
 #: where the earlier ones scored well.
 TUNING_SEARCH = "tpe"
 TPE_STARTUP_TRIALS = 10
+#: How the search and the choice rank trials (``seat_env.benchmark.rank_key``): every finished
+#: trial above every failed one, then by validation score. The search maximises
+#: :func:`search_objective`, which is that order.
+TUNING_RANKING = "finished first, then score"
 #: The file ``OUT/tuned.json``.
 TUNED = "tuned.json"
 #: The shipped learners' choices (``--ship``; the format of ``baselines/data/tuned.json``): a
@@ -230,6 +235,29 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     return {**protocol.score_cells(task, recs, *anchors), "simulated_seconds": seconds}
 
 
+def search_objective(result: Mapping[str, Any]) -> float:
+    """What the search maximises for a trial's result: its validation score, or ``-inf`` if it
+    failed (an episode ended early), so that TPE ranks trials as :data:`TUNING_RANKING` does
+    (it uses only their order): a failure scores at most 0, which a finished run worse than no
+    control would otherwise rank below."""
+    return -math.inf if result["failed"] else float(result["score"])
+
+
+def ranked_alike(entry: Mapping[str, Any]) -> bool:
+    """Whether ``entry`` (a ``tuned.json`` entry) was searched and chosen as :data:`TUNING_RANKING`
+    ranks: it says so, or, searched on the score alone before, none of its failed trials and
+    defaults scored at or above a finished one (TPE then saw the same order of trials, so drew
+    the same, and the choice is the same)."""
+    if entry.get("ranking") == TUNING_RANKING:
+        return True
+    if "ranking" in entry:
+        return False
+    cands = [*entry.get("rows", ()), *([entry["default"]] if "default" in entry else [])]
+    failed = [c["score"] for c in cands if c["failed"]]
+    finished = [c["score"] for c in cands if not c["failed"]]
+    return not failed or (bool(finished) and max(failed) < min(finished))
+
+
 def _finished(out: str | Path | None, task: str, policy: str, trials: int,
               space: Mapping[str, tuple[float, float]]) -> dict[str, Any] | None:
     """The entry of ``OUT/tuned.json`` for (task, policy) if it was tuned with this budget, space
@@ -239,7 +267,8 @@ def _finished(out: str | Path | None, task: str, policy: str, trials: int,
         return None
     entry = json.loads(path.read_text(encoding="utf-8")).get(task, {}).get(policy)
     same = (entry is not None and entry.get("trials") == trials and entry.get("protocol_version") == protocol.PROTOCOL_VERSION
-            and entry.get("space") == {k: list(v) for k, v in space.items()} and entry.get("search") == TUNING_SEARCH)
+            and entry.get("space") == {k: list(v) for k, v in space.items()} and entry.get("search") == TUNING_SEARCH
+            and ranked_alike(entry))
     return entry if same else None
 
 
@@ -302,12 +331,13 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
         try:
             def trainable(config: dict) -> None:
                 sc = objective(config)
-                tune.report({"score": float(sc["score"]), "failed": bool(sc["failed"])})
+                tune.report({"objective": search_objective(sc), "score": float(sc["score"]),
+                             "failed": bool(sc["failed"])})
 
             tuner = tune.Tuner(
                 tune.with_resources(trainable, {"cpu": 1}),
                 param_space={k: _sampler(v) for k, v in checked.items()},
-                tune_config=tune.TuneConfig(num_samples=trials, metric="score", mode="max",
+                tune_config=tune.TuneConfig(num_samples=trials, metric="objective", mode="max",
                                             search_alg=_searcher(seed)),
                 run_config=tune.RunConfig(verbose=0, storage_path=str(Path(out or ".").resolve() / "ray_results")))
             grid = tuner.fit()
@@ -315,12 +345,13 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
             if started:
                 ray.shutdown()
         rows = sorted(({"config": r.config, "score": r.metrics["score"], "failed": r.metrics["failed"]}
-                       for r in grid if r.metrics and "score" in r.metrics), key=lambda r: -r["score"])
+                       for r in grid if r.metrics and "score" in r.metrics), key=rank_key, reverse=True)
         if not rows:
             raise RuntimeError(f"{policy} on {name}: no tuning trial reported a score")
         best = {"config": rows[0]["config"], "validation_score": rows[0]["score"], "trials": trials,
                 "space": {k: list(v) for k, v in checked.items()}, "rows": rows, "split": TUNING_SPLIT,
-                "protocol_version": protocol.PROTOCOL_VERSION, "search": TUNING_SEARCH, "search_seed": seed}
+                "protocol_version": protocol.PROTOCOL_VERSION, "search": TUNING_SEARCH, "search_seed": seed,
+                "ranking": TUNING_RANKING}
         _store(out, name, policy, best)
     if "default" not in best:
         # the method as shipped is a candidate beside the trials: a search that finds nothing
@@ -328,7 +359,7 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
         sc = objective({})
         best["default"] = {"score": float(sc["score"]), "failed": bool(sc["failed"])}
         search = {"config": best["config"], "validation_score": best["validation_score"]}
-        if best["default"]["score"] >= best["validation_score"]:
+        if rank_key(best["default"]) >= rank_key(best["rows"][0]):
             best.update(config={}, validation_score=best["default"]["score"], chosen="default", search_best=search)
         else:
             best["chosen"] = "search"
@@ -392,11 +423,13 @@ def ship(out: str | Path, dest: str | Path | None = None, learner_dest: str | Pa
                 raise ValueError(f"{src}: {policy} on {task} was not tuned on protocol "
                                  f"{protocol.PROTOCOL_VERSION}'s {TUNING_SPLIT} split")
             missing = [k for k in keys if k not in entry]
-            if missing:
-                raise ValueError(f"{src}: {policy} on {task} lacks {missing} (tuned by an older train.tuning: run "
+            if missing or not ranked_alike(entry):
+                why = f"lacks {missing}" if missing else f"was not searched as {TUNING_RANKING!r} ranks (a failed trial " \
+                                                         f"outscored a finished one)"
+                raise ValueError(f"{src}: {policy} on {task} {why} (tuned by an older train.tuning: run "
                                  f"python -m train.tuning --policy {policy} --out {out} again)")
             into = learners if policy in LEARNER_SPACES else refs
-            into.setdefault(task, {})[policy] = {k: entry[k] for k in keys}
+            into.setdefault(task, {})[policy] = {k: entry[k] for k in (*keys, "search_seed", "ranking") if k in entry}
     written = []
     for path, entries in ((Path(dest or baselines.TUNED_PATH), refs),
                           (Path(learner_dest or LEARNERS_TUNED_PATH), learners)):
