@@ -205,7 +205,7 @@ def test_a_failing_trial_is_recorded_and_the_others_run(tmp_path):
 
 
 SHIPPED_SWEEPS = {"smoke": 4, "short": 3 * 5 * 5 + 6 * 5, "standard": 3 * 5 * 10 + 6 * 5,
-                  "residual_validation": 5 * 5 * 5 + 5, "references": 9 * 5,
+                  "references": 9 * 5,
                   "residual_variants": 2 * 5 * 5 + 5, "residual_standard": 5 * 5 + 5,
                   "residual_history": 5 * 5 + 5, "residual_lowpass": 5 * 5 + 5}
 #: Protocol 1's research sweeps, whose configurations were chosen on test: read under protocol 1.

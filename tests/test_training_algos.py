@@ -65,11 +65,25 @@ def test_a_missing_extra_is_named_and_nothing_written(tmp_path, capsys, monkeypa
     assert not out.exists()
 
 
-def test_zero_init_refused_for_jax_algos(tmp_path):
+@pytest.mark.parametrize("algo", ["sbx_sac", "sbx_td3"])
+def test_a_zero_initialised_sbx_residual_agent_starts_at_its_baseline(tmp_path, algo):
+    """zero_init on SBX: the actor's mean layer zeroed (TD3's target actor too), so before any
+    update the agent's deterministic correction is 0 on every observation, as the torch
+    learners' is (tests/test_training.py); without it the actor's correction is not 0."""
     pytest.importorskip("sbx")
-    with pytest.raises(ValueError, match="zero_init .* 'sbx_sac' runs on JAX"):
-        training.train("sbx_sac", "TruckSeat", training.merge_config(tiny("sbx_sac"), {"zero_init": True}),
-                       total_timesteps=64, out_dir=tmp_path / "z", progress=False, verbose=0)
+    obs = np.random.default_rng(0).normal(size=(16, 12)).astype(np.float32)
+
+    def correction(zero_init: bool) -> float:
+        cfg = training.merge_config(tiny(algo), {"zero_init": zero_init, "residual": {"enabled": True, "scale": 0.2}})
+        out = tmp_path / f"{algo}_{zero_init}"
+        training.train(algo, "SeatEnv/TruckSeat-v2", cfg, total_timesteps=64, out_dir=out, progress=False, verbose=0)
+        model = training._algo_class(algo).load(str(out / "final_model.zip"), device="cpu")  # learning_starts 64: no update
+        if algo == "sbx_td3":  # the target actor's mean layer (the last of net_arch [16, 16] + 1)
+            kernel = model.policy.actor_state.target_params["params"]["Dense_2"]["kernel"]
+            assert (float(np.abs(np.asarray(kernel)).max()) == 0.0) == zero_init
+        return float(np.abs(model.predict(obs, deterministic=True)[0]).max())
+
+    assert correction(True) == 0.0 and correction(False) > 0.0
 
 
 @pytest.mark.parametrize("algo", ADDED)

@@ -233,7 +233,7 @@ def test_a_failed_trial_ranks_below_every_finished_one():
     assert tuning.ranked_alike(_entry([(1.1, False), (0.0, True)], (1.0, False)))
     assert tuning.ranked_alike(_entry([(1.1, False), (-0.4, False)], (1.0, False)))
     assert not tuning.ranked_alike(_entry([(-0.3, False), (0.0, True)], (0.5, False)))
-    assert not tuning.ranked_alike(_entry([(0.2, False)], (0.0, True)))  # failed defaults above a trial
+    assert not tuning.ranked_alike(_entry([(-0.2, False)], (0.0, True)))  # failed defaults above a trial
     assert not tuning.ranked_alike(_entry([(0.0, True)], (0.0, True)))  # TPE saw scores, not -inf
     assert tuning.ranked_alike(_entry([(0.0, True)], (0.0, True), ranking=tuning.TUNING_RANKING))
     assert not tuning.ranked_alike(_entry([(1.0, False)], (0.0, False), ranking="score"))

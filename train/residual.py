@@ -412,12 +412,47 @@ class LearnedPolicy:
         return (action[0] if single else action.copy()), state
 
 
+def _zero_init_flax(model: Any) -> None:
+    """:func:`zero_init_policy` of an SBX (JAX) actor: its action-mean ``Dense`` layer's kernel and
+    bias zeroed in the actor's train state (and its target parameters, TD3's). The mean layer is
+    the first of the actor's trailing layers of ``action_dim`` outputs: SAC's mean then log-std
+    (sbx.common.policies.SquashedGaussianActor), TD3's mean alone (sbx.td3.policies.Actor)."""
+    import jax
+
+    state = model.policy.actor_state
+    layers = state.params["params"]
+    dense = sorted((k for k in layers if k.startswith("Dense_")), key=lambda k: int(k.split("_")[1]))
+    n_act = int(np.prod(model.action_space.shape))
+    trailing = []
+    for name in reversed(dense):
+        if layers[name]["kernel"].shape[-1] != n_act:
+            break
+        trailing.insert(0, name)
+    if not trailing:
+        raise TypeError(f"zero_init: no action layer of {n_act} outputs on {type(model.policy).__name__}'s actor")
+    mean = trailing[0]
+
+    def zeroed(params: Any) -> Any:
+        inner = dict(params["params"])
+        inner[mean] = jax.tree_util.tree_map(jax.numpy.zeros_like, inner[mean])
+        return {**params, "params": inner}
+
+    fields = {"params": zeroed(state.params)}
+    if hasattr(state, "target_params"):
+        fields["target_params"] = zeroed(state.target_params)
+    model.policy.actor_state = state.replace(**fields)
+
+
 def zero_init_policy(model: Any) -> None:
-    """Zero the last layer of an SB3 actor's action mean, so its deterministic action is 0.
+    """Zero the last layer of an SB3 or SBX actor's action mean, so its deterministic action is 0.
 
     PPO: ``policy.action_net``; SAC: ``actor.mu``; TD3: the last ``Linear`` of ``actor.mu`` (and
-    of the target actor). A residual agent so initialised starts exactly at its baseline.
+    of the target actor); SBX's SAC and TD3: their mean ``Dense`` layer (:func:`_zero_init_flax`).
+    A residual agent so initialised starts exactly at its baseline.
     """
+    if hasattr(model.policy, "actor_state"):  # SBX: flax parameters in a train state
+        _zero_init_flax(model)
+        return
     import torch
 
     pol = model.policy

@@ -78,9 +78,10 @@ __all__ = ["SweepError", "load_sweep", "trial_budget_seconds", "plan_trials", "r
            "algorithm_label", "reference_cells", "cell_means_of", "anchors_of", "main", "LEARNED", "KEYS"]
 
 #: Learning algorithms of a sweep file: name -> (``seat-env train`` algorithm, residual on smc_qft):
-#: every algorithm of ``train.algorithms.ALGOS`` from scratch, and SB3's as residuals.
+#: every algorithm of ``train.algorithms.ALGOS`` from scratch, and SB3's and SBX's SAC as residuals.
 LEARNED = {**{a: (a, False) for a in ALGOS},
-           "ppo_residual": ("ppo", True), "sac_residual": ("sac", True), "td3_residual": ("td3", True)}
+           "ppo_residual": ("ppo", True), "sac_residual": ("sac", True), "td3_residual": ("td3", True),
+           "sbx_sac_residual": ("sbx_sac", True)}
 #: Keys of a sweep file and of an algorithm entry.
 KEYS = ("name", "tier", "budget", "split", "tasks", "seeds", "algorithms", "eval_env_kwargs", "chosen_on", "chosen_by")
 ALGO_KEYS = ("name", "config", "set", "budget", "variants", "chosen_on", "chosen_by", "tuned")

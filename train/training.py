@@ -621,8 +621,6 @@ def _new_model(algo: str, cfg: Mapping[str, Any], venv: Any, seed: int) -> Any:
             kwargs["action_noise"] = noise
     elif cfg.get("action_noise"):
         raise ValueError(f"action_noise is for the off-policy algorithms only, not {algo!r}")
-    if cfg.get("zero_init") and algo in JAX_ALGOS:
-        raise ValueError(f"zero_init zeroes a torch actor's last layer; {algo!r} runs on JAX (SBX)")
     model = _algo_class(algo)(cfg["policy"], venv, seed=int(seed), device="cpu", verbose=0,
                               policy_kwargs=_policy_kwargs(algo, cfg["policy_kwargs"]), **kwargs)
     if cfg.get("zero_init"):

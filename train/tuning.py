@@ -76,6 +76,14 @@ LEARNER_SPACES: dict[str, dict[str, Any]] = {
 }
 # SBX's SAC and TD3 take SB3's arguments with SB3's defaults (train/configs/sbx_*): the same spaces
 LEARNER_SPACES.update({f"sbx_{name}": LEARNER_SPACES[name] for name in ("sac", "td3")})
+# A residual learner on smc_qft (its config: train/configs/ppo_residual_*, or its algorithm's with the
+# residual on): its algorithm's space, the correction's size (a fraction of the valve range around
+# the default 0.2) and the two choices protocol 1's residual rounds turned on, which were scored on
+# test and so are searched here rather than assumed: a zero-initialised actor (the agent starts at
+# smc_qft) and the baseline's command observed
+LEARNER_SPACES.update({f"{name}_residual": {**LEARNER_SPACES[name], "residual.scale": (0.02, 0.8),
+                                            "zero_init": [False, True], "residual.obs_baseline_action": [False, True]}
+                       for name in ("ppo", "sbx_sac")})
 #: The budget of every learner's tuning trial (``seat_env.benchmark.BUDGETS``: simulated seconds).
 LEARNER_TIER = "short"
 #: The training seed of every tuning trial (the protocol's results train on seeds 0-9 afresh).

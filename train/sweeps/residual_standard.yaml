@@ -8,7 +8,7 @@ split: test
 # Protocol 1's research rounds: these configurations were designed after test results had been
 # seen (docs/results.md), so they were chosen on test; protocol 2 refuses them on its test split
 # (train.choices). They are read under protocol 1 (load_sweep(version=1)), which made them;
-# residual_validation.yaml chooses among them on validation for protocol 2.
+# protocol 2 tunes its residual learners on validation instead (train/tuning.py LEARNER_SPACES).
 chosen_on: test
 tasks: [PaperSeat, TruckSeat, TruckSeatRandom, TruckSeatRoad, TruckSeatBump]
 seeds: [0, 1, 2, 3, 4]

@@ -6,8 +6,8 @@
 # short tier PPO's trials take about 5x as long. The off-policy learners (SAC, TD3) take one
 # gradient step per 16 decisions here (their configs' 1 per 4 would triple their cost);
 # PPO runs its config as shipped. The protocol's standard tier is train/sweeps/standard.yaml.
-# The residual learners' recipes were chosen on protocol 1's test split: protocol 2 chooses among
-# them on validation first (residual_validation.yaml) and evaluates the chosen one on test once.
+# The residual learners' recipes were chosen on protocol 1's test split: protocol 2 tunes its residual
+# learners on validation (train/tuning.py) and evaluates the chosen configuration on test once.
 name: short
 tier: short
 split: test
