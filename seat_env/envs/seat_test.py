@@ -293,13 +293,21 @@ class _Rigs(ViewOwner):
         ``(obs, reward, terminated, truncated)``, all four this object's buffers. A rig past its
         record's end is stepped on its last period (its shell resets it before it is read)."""
         self.prev_action[:] = applied
-        self.step_held()
+        self._step()
         return self._obs, self._reward, self._term, self._trunc
 
-    def step_held(self) -> None:
-        """:meth:`step` with the commands already in ``prev_action`` (the single env's lean path:
-        the fused step called through its compiled entry for this object's arrays,
-        :func:`seat_env._jit.entry_point`)."""
+    def step_one(self, applied: float, clipped: bool) -> tuple[float, bool, bool]:
+        """:meth:`step` of a single rig (``n`` = 1) with its command already checked
+        (``seat_env._checks.lean_action``): ``(reward, terminated, truncated)``; the observation is
+        ``_obs[0]``, the info :meth:`info_row`."""
+        self.prev_action[0] = applied
+        self._clipped[0] = clipped
+        self._step()
+        return float(self._reward[0]), bool(self._term[0]), bool(self._trunc[0])
+
+    def _step(self) -> None:
+        """The fused step of every rig, called through its compiled entry for this object's
+        arrays (:func:`seat_env._jit.entry_point`; found at the first step)."""
         step = self._step_entry
         if step is None:
             step = self._step_entry = entry_point(_rig_env_step, self._args)
@@ -465,14 +473,11 @@ class SeatTestEnv(IndependentCopy, gym.Env):
             v, clipped = lean
         if not self._started or r.k[0] >= r.n_steps:
             raise RuntimeError("step() before reset() or after the episode ended: call reset()")
-        r.prev_action[0] = v
-        r._clipped[0] = clipped
-        r.step_held()
-        term, trunc = bool(r._term[0]), bool(r._trunc[0])
+        reward, term, trunc = r.step_one(v, clipped)
         info = r.info_row(0)
         if term or trunc:
             info["episode_metrics"] = r.metrics(0)
-        return r._obs[0].copy(), float(r._reward[0]), term, trunc, info
+        return r._obs[0].copy(), reward, term, trunc, info
 
     def episode_metrics(self) -> dict[str, float]:
         """SEAT and its parts over the record so far (module docstring)."""
