@@ -139,3 +139,9 @@ def test_learning_curves_are_the_iqm_over_seeds_at_the_points_every_seed_reached
     assert c["iqm"] == pytest.approx([float(iqm(np.array(v))) for v in ([1, 2, 0, 5], [2, 4, 1, 5])])
     assert all(lo <= m <= hi for lo, m, hi in zip(c["low"], c["iqm"], c["high"]))
     assert report.learning_curves({"smc_qft": {"TruckSeat": [runs[-1]]}}, ["TruckSeat"]) == {}
+    # the checkpoints' validation scores (a sweep file's validation_curve) alike
+    scored = [{**r, "validation_curve": r["learning_curve"] and {**r["learning_curve"],
+                                                                 "score": r["learning_curve"]["mean_return"]}}
+              for r in runs]
+    assert report.learning_curves({"ppo": {"TruckSeat": scored}}, ["TruckSeat"], n_resamples=50,
+                                  kind="validation_curve")["TruckSeat"]["ppo"]["iqm"] == pytest.approx(c["iqm"])

@@ -38,6 +38,8 @@ BASE = "tasks: [TruckSeat]\nseeds: [0]\ntier: smoke\n"
     ("algorithms: [ppo]\nsplit: train\n", "train"),
     ("algorithms: [ppo]\neval_env_kwargs: {episode_lenght: 1.0}\n", "episode_lenght"),
     ("algorithms: [ppo]\neval_env_kwargs: {episode_duration: -1.0}\n", "episode_duration"),
+    ("algorithms: [ppo]\nvalidation_curve: -1\n", r"validation_curve must be an int >= 0 .*got -1"),
+    ("algorithms: [ppo]\nvalidation_curve: yes\n", r"validation_curve must be an int >= 0 .*got True"),
 ])
 def test_bad_sweep_files_are_refused_by_name(tmp_path, body, needle):
     with pytest.raises(sweep.SweepError, match=needle):
@@ -168,6 +170,10 @@ def test_smoke_sweep_resumes_and_reports(tmp_path):
         period = sweep.benchmark.decision_period(r["env_id"])
         assert curve["simulated_seconds"] == pytest.approx([d * period for d in curve["decisions"]], rel=1e-12)
         assert len(curve["mean_return"]) == len(curve["decisions"])
+        vc = r["validation_curve"]  # the file's validation_curve: 2 -> both checkpoints, on validation
+        assert vc["decisions"] == [1000, 2000] and all(math.isfinite(x) for x in vc["score"])
+        assert vc["simulated_seconds"] == pytest.approx([d * period for d in vc["decisions"]], rel=1e-12)
+        assert len(vc["ratios"]) == len(vc["failed"]) == 2
         full = 2000 // rollout * per_rollout  # a trial cut and resumed lost the updates after its checkpoint
         assert (r["gradient_steps"] == full and curve["decisions"] == evals) if r["trial"] in done1 else \
             0 < r["gradient_steps"] <= full
@@ -186,6 +192,9 @@ def test_smoke_sweep_resumes_and_reports(tmp_path):
     assert "IQM's CI with episode noise" in text and "a_priori, all 4 lines" in text
     assert "ppo_residual" in text and (out / "report" / "performance_profile.png").is_file()
     assert (out / "report" / "learning_curves.png").is_file() and "Protocol 2" in text
+    assert (out / "report" / "validation_curves.png").is_file()
+    assert list(json.loads((out / "curve_anchors.json").read_text())) == [
+        "PaperSeat/validation/x8/" + json.dumps({"episode_duration": 0.5, "t_reach": 0.25}, sort_keys=True)]
 
 
 @pytest.mark.slow

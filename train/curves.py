@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -25,7 +26,7 @@ import numpy as np
 
 from . import protocol
 
-__all__ = ["CURVE_EPISODES", "CURVE_FILE", "validation_curve", "plot_curves", "main"]
+__all__ = ["CURVE_EPISODES", "CURVE_FILE", "validation_curve", "curve_anchors", "every_for", "plot_curves", "main"]
 
 #: Validation episodes per cell of each checkpoint's score (the protocol's minimum per cell).
 CURVE_EPISODES = protocol.MIN_EPISODES
@@ -34,11 +35,13 @@ CURVE_FILE = "validation_curve.json"
 
 
 def validation_curve(run_dir: str | Path, task: str, episodes: int = CURVE_EPISODES, every: int = 1,
-                     progress: bool = True, env_kwargs: Mapping[str, Any] | None = None) -> dict[str, list[float]]:
+                     progress: bool = True, env_kwargs: Mapping[str, Any] | None = None,
+                     anchors: Mapping[str, Any] | None = None) -> dict[str, list[float]]:
     """``{"simulated_seconds", "decisions", "score", "ratios", "failed"}`` of ``run_dir``'s checkpoints
     (every ``every``-th, the last always) scored on ``task``'s validation cells, oldest first. A
     folder that is not a ``seat-env train --out``, or holds no checkpoint yet, is refused with a
-    ``ValueError``. ``env_kwargs`` are added to every cell (smoke runs only: not the protocol's numbers)."""
+    ``ValueError``. ``env_kwargs`` are added to every cell (smoke runs only: not the protocol's numbers).
+    ``anchors``: the anchors on the same cells (:func:`curve_anchors`), evaluated here otherwise."""
     from seat_env import benchmark
 
     from .atomic import atomic_write_text
@@ -61,6 +64,8 @@ def validation_curve(run_dir: str | Path, task: str, episodes: int = CURVE_EPISO
     have = json.loads(store.read_text(encoding="utf-8")) if store.is_file() else {}
     kw = dict(env_kwargs or {})
     entry = have.setdefault(f"{name}/validation/x{int(episodes)}" + (f"/{json.dumps(kw, sort_keys=True)}" if kw else ""), {})
+    if "anchors" not in entry and anchors is not None:
+        entry["anchors"] = dict(anchors)
     if "anchors" not in entry:
         if progress:
             print(f"[curves] {name}: anchors on {episodes} validation episodes per cell", file=sys.stderr, flush=True)
@@ -85,6 +90,35 @@ def validation_curve(run_dir: str | Path, task: str, episodes: int = CURVE_EPISO
     return {"decisions": steps, "simulated_seconds": [s * period for s in steps],
             "score": [points[str(s)]["score"] for s in steps], "ratios": [points[str(s)]["ratios"] for s in steps],
             "failed": [points[str(s)]["failed"] for s in steps]}
+
+
+def curve_anchors(out: str | Path, task: str, episodes: int = CURVE_EPISODES,
+                  env_kwargs: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The anchors of :func:`validation_curve` on ``task``'s validation cells, kept in
+    ``OUT/curve_anchors.json`` for every run of a sweep (evaluated by the first that needs them)."""
+    from .atomic import atomic_write_text
+    from .evaluate import to_jsonable
+
+    path = Path(out) / "curve_anchors.json"
+    kw = dict(env_kwargs or {})
+    key = f"{protocol.task_name(task)}/validation/x{int(episodes)}" + (f"/{json.dumps(kw, sort_keys=True)}" if kw else "")
+    have = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
+    if key not in have:
+        cells = protocol.anchor_cells(protocol.task_name(task), "validation", kw, episodes=int(episodes))
+        have[key] = json.loads(json.dumps(to_jsonable(cells)))  # as read back: cell keys as strings
+        now = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}  # another run's, meanwhile
+        atomic_write_text(path, json.dumps({**now, **have}))
+    return have[key]
+
+
+def every_for(run_dir: str | Path, points: int) -> int:
+    """The ``every`` of :func:`validation_curve` that scores about ``points`` of ``run_dir``'s
+    checkpoints, evenly spaced (the last always)."""
+    from .training import checkpoints
+
+    if isinstance(points, bool) or not isinstance(points, int) or points < 1:
+        raise ValueError(f"points must be an int >= 1, got {points!r}")
+    return max(1, math.ceil(len(checkpoints(run_dir)) / points))
 
 
 def plot_curves(curves: Mapping[str, Sequence[Mapping[str, Sequence[float]]]], path: str | Path, title: str) -> Path:

@@ -12,7 +12,8 @@ Writes ``DIR/report/report.md`` (and prints it) with
 and the plots ``interval_estimates.png``, ``probability_of_improvement.png``,
 ``performance_profile.png``, ``scores_<task>.png`` (per-task bars, one dot per seed) and, for
 lines that recorded one (protocol 2), ``learning_curves.png`` (the training-time evaluation
-return against simulated seconds, IQM over seeds with its interval).
+return against simulated seconds, IQM over seeds with its interval) and ``validation_curves.png``
+(the checkpoints' validation score, likewise: a sweep file's ``validation_curve``).
 An algorithm is labelled by its sweep name and variant (``ppo``, ``ppo[lr1e-4]``).
 """
 
@@ -36,7 +37,7 @@ from .formatting import format_value
 from .sweep import algorithm_label, anchors_of, line_cells, load_sweep, plan_trials, read_results
 
 __all__ = ["algorithm_label", "score_table", "better_on_all", "not_yet_run", "seed_table", "chosen_on", "commits", "build_report",
-           "learning_curves", "CURVE_RESAMPLES", "episode_replicates", "EPISODE_REPLICATES", "main"]
+           "learning_curves", "CURVE_PLOTS", "CURVE_RESAMPLES", "episode_replicates", "EPISODE_REPLICATES", "main"]
 
 
 def score_table(results: Sequence[Mapping[str, Any]]) -> tuple[list[str], dict[str, dict[str, list[dict]]]]:
@@ -318,9 +319,10 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
     files = []
     if plots and agg:
         files = _plots(rep, tasks, table, scores, agg, poi)
-        curves = learning_curves(table, tasks)
-        if curves:
-            files.append(_plot_learning_curves(rep, curves))
+        for kind, (ylabel, name) in CURVE_PLOTS.items():
+            curves = learning_curves(table, tasks, kind=kind)
+            if curves:
+                files.append(_plot_learning_curves(rep, curves, ylabel, name))
         lines += ["", "## Plots", ""] + [f"![{f.stem}]({f.name})" for f in files]
     md = "\n".join(lines) + "\n"
     (rep / "report.md").write_text(md, encoding="utf-8")
@@ -331,23 +333,36 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
 CURVE_RESAMPLES = 500
 
 
+#: The curves a report plots: a result line's key -> (the plot's y label, its file's stem). A
+#: line's ``learning_curve`` holds the training-time evaluations' mean returns, its
+#: ``validation_curve`` (a sweep file's ``validation_curve: K``) checkpoints' validation scores.
+CURVE_PLOTS = {"learning_curve": ("training-time evaluation return (IQM)", "learning_curves"),
+               "validation_curve": ("validation score (IQM; smc_qft = 1, passive = 0)", "validation_curves")}
+#: Each curve's values under its key.
+_CURVE_VALUES = {"learning_curve": "mean_return", "validation_curve": "score"}
+
+
 def learning_curves(table: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]], tasks: Sequence[str],
-                    n_resamples: int = CURVE_RESAMPLES) -> dict[str, dict[str, dict[str, list[float]]]]:
-    """Per task and learner, the training-time evaluations' mean return against simulated seconds
-    (each line's ``learning_curve``), over the training seeds: the IQM with its 95 % bootstrap
-    interval at every point that all of the learner's seeds reached
-    (``{task: {algorithm: {"simulated_seconds", "iqm", "low", "high", "seeds"}}}``)."""
+                    n_resamples: int = CURVE_RESAMPLES,
+                    kind: str = "learning_curve") -> dict[str, dict[str, dict[str, list[float]]]]:
+    """Per task and learner, a curve of the lines against simulated seconds over the training
+    seeds — ``kind`` (:data:`CURVE_PLOTS`): the training-time evaluations' mean return
+    (``learning_curve``) or the checkpoints' validation score (``validation_curve``): the IQM with
+    its 95 % bootstrap interval at every point that all of the learner's seeds reached
+    (``{task: {algorithm: {"simulated_seconds", "iqm", "low", "high", "seeds"}}}``), the
+    sample-efficiency curve of rliable."""
+    value = _CURVE_VALUES[kind]
     out: dict[str, dict[str, dict[str, list[float]]]] = {}
     for t in tasks:
         for a, per in table.items():
-            runs = [r["learning_curve"] for r in per.get(t, []) if r.get("learning_curve")]
+            runs = [r[kind] for r in per.get(t, []) if r.get(kind)]
             if not runs:
                 continue
             n = min(len(c["simulated_seconds"]) for c in runs)  # the points every seed reached
             x = runs[0]["simulated_seconds"][:n]
             iqm, lo, hi = [], [], []
             for k in range(n):
-                p, low, high = protocol.interval_estimates({a: [[c["mean_return"][k] for c in runs]]},
+                p, low, high = protocol.interval_estimates({a: [[c[value][k] for c in runs]]},
                                                            n_resamples=n_resamples)[a]["IQM"]
                 iqm.append(p)
                 lo.append(low)
@@ -357,7 +372,8 @@ def learning_curves(table: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]
     return out
 
 
-def _plot_learning_curves(rep: Path, curves: Mapping[str, Mapping[str, Mapping[str, list]]]) -> Path:
+def _plot_learning_curves(rep: Path, curves: Mapping[str, Mapping[str, Mapping[str, list]]], ylabel: str,
+                          name: str) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -370,10 +386,10 @@ def _plot_learning_curves(rep: Path, curves: Mapping[str, Mapping[str, Mapping[s
             ax.fill_between(c["simulated_seconds"], c["low"], c["high"], alpha=0.2)
         ax.set_title(t)
         ax.set_xlabel("simulated seconds of experience")
-        ax.set_ylabel("training-time evaluation return (IQM)")
+        ax.set_ylabel(ylabel)
         ax.legend(fontsize=7)
     fig.tight_layout()
-    path = rep / "learning_curves.png"
+    path = rep / f"{name}.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

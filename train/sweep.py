@@ -8,6 +8,7 @@ A sweep file (YAML; ``train/sweeps/*.yaml``, ``docs/protocol.md``)::
     tasks: [TruckSeat]           # official task names (train.protocol.OFFICIAL_TASKS)
     seeds: [0, 1]                # training seeds (train.protocol.TRAINING_SEEDS)
     eval_env_kwargs: {}          # added to every evaluation cell (smoke files only: not the protocol's numbers)
+    validation_curve: 4          # optional: score about 4 checkpoints of every learned trial on validation
     algorithms:
       - name: ppo                # any seat-env train --algo | ppo_residual | sac_residual | td3_residual | a baseline
         config: train/configs/ppo_truckseat.yaml   # optional; default: train.training.default_config_path
@@ -29,7 +30,10 @@ Results go to
 they make: the tier's), ``simulated_seconds``, ``decisions`` and ``gradient_steps`` (the experience
 the training took: SB3 ends on a whole rollout, so PPO may take a little more than its budget; 0
 for a reference policy), ``learning_curve`` (the training-time evaluations against simulated
-seconds: :func:`train.training.learning_curve`; null for a reference policy), ``split``, ``protocol_version`` (:data:`seat_env.benchmark.PROTOCOL_VERSION`), ``config`` (overrides), ``versions``, ``wall_time_s`` (training over all the trial's
+seconds: :func:`train.training.learning_curve`; null for a reference policy), ``validation_curve``
+(with the file's ``validation_curve: K``: about K of the trial's checkpoints, evenly spaced and the
+last, scored on the validation cells against simulated seconds, :func:`train.curves.validation_curve`,
+the anchors on those cells evaluated once per task in ``DIR/curve_anchors.json``; else null), ``split``, ``protocol_version`` (:data:`seat_env.benchmark.PROTOCOL_VERSION`), ``config`` (overrides), ``versions``, ``wall_time_s`` (training over all the trial's
 attempts, up to the checkpoint each resumed from, plus the last attempt's evaluation),
 ``wall_time_complete`` (False where a resumed trial's earlier training time is unknown: a
 checkpoint from before the ledger ``train.training.WALL_TIME_LEDGER``), ``score``, ``log_score``, ``ratios``,
@@ -83,7 +87,8 @@ LEARNED = {**{a: (a, False) for a in ALGOS},
            "ppo_residual": ("ppo", True), "sac_residual": ("sac", True), "td3_residual": ("td3", True),
            "sbx_sac_residual": ("sbx_sac", True)}
 #: Keys of a sweep file and of an algorithm entry.
-KEYS = ("name", "tier", "budget", "split", "tasks", "seeds", "algorithms", "eval_env_kwargs", "chosen_on", "chosen_by")
+KEYS = ("name", "tier", "budget", "split", "tasks", "seeds", "algorithms", "eval_env_kwargs", "chosen_on", "chosen_by",
+        "validation_curve")
 ALGO_KEYS = ("name", "config", "set", "budget", "variants", "chosen_on", "chosen_by", "tuned")
 RESULTS = "results.jsonl"
 
@@ -150,6 +155,10 @@ def load_sweep(path: str | os.PathLike, version: int = protocol.PROTOCOL_VERSION
             raise SweepError(f"sweep file {p.name}: unknown tier {tier!r}; tiers: {list(tiers)}")
     if not isinstance(spec.setdefault("eval_env_kwargs", {}), dict):
         raise SweepError(f"sweep file {p.name}: eval_env_kwargs must be a mapping")
+    points = spec.setdefault("validation_curve", 0)
+    if isinstance(points, bool) or not isinstance(points, int) or points < 0:
+        raise SweepError(f"sweep file {p.name}: validation_curve must be an int >= 0 (checkpoints scored on "
+                         f"validation per learned trial; 0: none), got {points!r}")
     import gymnasium as gym
 
     from seat_env.envs.config import make_config
@@ -428,8 +437,9 @@ def line_cells(line: Mapping[str, Any]) -> dict[float | None, dict[str, float]]:
 
 
 def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, Any], split: str,
-              eval_env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
-    """Train (learned trials) and evaluate one trial; the JSON line's fields (without ``status``)."""
+              eval_env_kwargs: Mapping[str, Any], curve_points: int = 0) -> dict[str, Any]:
+    """Train (learned trials) and evaluate one trial; the JSON line's fields (without ``status``).
+    ``curve_points``: the file's ``validation_curve`` (checkpoints scored on validation; 0: none)."""
     import torch
 
     torch.set_num_threads(1)
@@ -437,7 +447,8 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
     task = trial["task"]
     env_id = protocol.task_id(task)
     earlier = 0.0
-    experience: dict[str, Any] = {"simulated_seconds": 0.0, "decisions": 0, "gradient_steps": 0, "learning_curve": None}
+    experience: dict[str, Any] = {"simulated_seconds": 0.0, "decisions": 0, "gradient_steps": 0, "learning_curve": None,
+                                  "validation_curve": None}
     if trial["kind"] == "reference":
         policy, algo = trial["algorithm"], None
     else:
@@ -455,7 +466,14 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
         else:
             earlier = float(meta["wall_time_s"]) - float(meta["wall_time_s_last_run"])
         experience = {"simulated_seconds": float(meta["simulated_seconds"]), "decisions": int(meta["decisions"]),
-                      "gradient_steps": int(meta["gradient_steps"]), "learning_curve": learning_curve(run_dir)}
+                      "gradient_steps": int(meta["gradient_steps"]), "learning_curve": learning_curve(run_dir),
+                      "validation_curve": None}
+        if curve_points:
+            from .curves import curve_anchors, every_for, validation_curve
+
+            experience["validation_curve"] = validation_curve(
+                run_dir, task, every=every_for(run_dir, curve_points), progress=False, env_kwargs=eval_env_kwargs,
+                anchors=curve_anchors(out_dir, task, env_kwargs=eval_env_kwargs))
     records = protocol.evaluate_task(task, policy, split, algo=algo, policy_name=trial["trial"],
                                      env_kwargs=eval_env_kwargs)
     sc = protocol.score_cells(task, records, *anchors_of(reference))
@@ -778,7 +796,7 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
                 _import_trial_modules()  # while the reference evaluation (and a cold compile) may still run
                 ref = refs[t["task"]]
                 rec = {"status": "ok", **run_trial(t, str(out), ref if isinstance(ref, Mapping) else ray.get(ref),
-                                                   spec["split"], spec["eval_env_kwargs"])}
+                                                   spec["split"], spec["eval_env_kwargs"], spec["validation_curve"])}
             except Exception as exc:  # noqa: BLE001 - recorded in the JSON line; the other trials go on
                 import traceback
 

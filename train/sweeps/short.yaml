@@ -11,6 +11,7 @@
 name: short
 tier: short
 split: test
+validation_curve: 4          # about 4 checkpoints of every learned trial scored on validation (learning curves)
 tasks: [PaperSeat, TruckSeat, TruckSeatRandom, TruckSeatRoad, TruckSeatBump]
 seeds: [0, 1, 2, 3, 4]
 algorithms:

@@ -9,6 +9,7 @@ split: test
 tasks: [PaperSeat]
 seeds: [0, 1]
 eval_env_kwargs: {episode_duration: 0.5, t_reach: 0.25}
+validation_curve: 2          # both checkpoints of every trial scored on the validation cells
 algorithms:
   - name: ppo
     set: {num_envs: 4, env_kwargs.episode_duration: 0.5, algo_kwargs.n_steps: 250, algo_kwargs.batch_size: 250,

@@ -9,6 +9,7 @@
 name: standard
 tier: standard
 split: test
+validation_curve: 4          # about 4 checkpoints of every learned trial scored on validation (learning curves)
 tasks: [PaperSeat, TruckSeat, TruckSeatRandom, TruckSeatRoad, TruckSeatBump]
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 algorithms:
