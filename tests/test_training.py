@@ -277,6 +277,33 @@ def test_off_policy_smoke_and_resume(tmp_path, algo):
     assert meta["gradient_steps"] == (512 - over["algo_kwargs"]["learning_starts"]) // per_round
 
 
+def test_a_finished_run_is_pruned_to_what_a_rerun_reads(tmp_path):
+    """prune_finished: a finished off-policy run loses its replay buffers (and, asked, every
+    checkpoint but the newest); train() on the folder then resumes at its end, trains nothing
+    and returns the same best model; an unfinished run is refused."""
+    over = {"algo_kwargs": {"learning_starts": 64, "buffer_size": 2000, "batch_size": 32, "train_freq": 8,
+                            "gradient_steps": 1},
+            "policy_kwargs": {"net_arch": [16, 16]}, "checkpoint": {"freq": 128, "save_replay_buffer": True}}
+    out = tmp_path / "sac"
+    best = _train(out, steps=384, algo="sac", **over)
+    buffers = list((out / "checkpoints").glob("model_replay_buffer_*_steps.pkl"))
+    assert len(buffers) == 2
+    size = sum(b.stat().st_size for b in buffers)
+    assert training.prune_finished(out) == size > 0
+    assert not list((out / "checkpoints").glob("model_replay_buffer_*")) and \
+        [s for _, s in training.checkpoints(out)] == [384, 256, 128]
+    freed = training.prune_finished(out, keep_checkpoints=False)
+    assert freed > 0 and [s for _, s in training.checkpoints(out)] == [384]
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["model_384_steps.zip",
+                                                                       "model_vecnormalize_384_steps.npz"]
+    before = (out / "best_model.zip").read_bytes()
+    assert _train(out, steps=384, algo="sac", **over) == best and (out / "best_model.zip").read_bytes() == before
+    assert json.loads((out / "best_model.json").read_text())["num_timesteps"] == 384
+    (out / "final_model.zip").unlink()
+    with pytest.raises(ValueError, match="not a finished run"):
+        training.prune_finished(out)
+
+
 def test_residual_obs_baseline_action_appends_base():
     n = 2
     env = ResidualVecEnv(make_sb3_vec_env("TruckSeatRandom", num_envs=n, seed=13, episode_duration=0.05),

@@ -452,7 +452,7 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
     if trial["kind"] == "reference":
         policy, algo = trial["algorithm"], None
     else:
-        from .training import learning_curve, train
+        from .training import learning_curve, prune_finished, train
 
         run_dir = trial_dir(out_dir, trial["trial"])
         best = train(trial["sb3_algo"], env_id, trial["base_config"], seed=int(trial["seed"]),
@@ -474,6 +474,7 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
             experience["validation_curve"] = validation_curve(
                 run_dir, task, every=every_for(run_dir, curve_points), progress=False, env_kwargs=eval_env_kwargs,
                 anchors=curve_anchors(out_dir, task, env_kwargs=eval_env_kwargs))
+        prune_finished(run_dir)  # its replay buffers: a sweep's trial is not trained further
     records = protocol.evaluate_task(task, policy, split, algo=algo, policy_name=trial["trial"],
                                      env_kwargs=eval_env_kwargs)
     sc = protocol.score_cells(task, records, *anchors_of(reference))

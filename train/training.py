@@ -441,6 +441,28 @@ def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool, clock: _Tr
         _replay_buffer_path(path, steps).unlink(missing_ok=True)
 
 
+def prune_finished(out_dir: str | Path, keep_checkpoints: bool = True) -> int:
+    """Remove what only a longer training of a finished run would read, and return the bytes
+    freed: its replay buffers and, unless ``keep_checkpoints``, every checkpoint but the newest
+    (which a rerun of :func:`train` resumes at its end, so the folder still stands for the run).
+    For runs that are never trained further (tuning trials, a sweep's trials once scored); an
+    off-policy run's buffers are most of its folder (22 MB each at SAC's 200 000 transitions).
+    A run not finished (no ``final_model.zip``) is refused with a ``ValueError``."""
+    out = Path(out_dir)
+    if not (out / "final_model.zip").is_file():
+        raise ValueError(f"{out}: not a finished run (no final_model.zip); its checkpoints resume it")
+    found = checkpoints(out)
+    doomed = [_replay_buffer_path(p, n) for p, n in found]
+    if not keep_checkpoints:
+        doomed += [f for p, n in found[1:] for f in (p, p.with_name(f"model_vecnormalize_{n}_steps.npz"))]
+    freed = 0
+    for f in doomed:
+        if f.is_file():
+            freed += f.stat().st_size
+            f.unlink()
+    return freed
+
+
 def _callbacks(out: Path, cfg: Mapping[str, Any], eval_env: Any, n_envs: int, progress: bool, best_so_far: float,
                clock: _TrainingClock, earlier: Mapping[str, list] | None = None):
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback

@@ -231,13 +231,14 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
 
     from .choices import config_hash
     from .sweep import _training_config
-    from .training import train
+    from .training import prune_finished, train
 
     algo, cfg, overrides = _training_config({"name": policy}, task, {**dict(train_set or {}), **dict(config)})
     run_dir = Path(out) / "trials" / task / policy / config_hash(overrides)
     seconds = benchmark.budget_seconds(LEARNER_TIER) if budget_seconds is None else float(budget_seconds)
     best = train(algo, protocol.task_id(task), cfg, seed=TUNING_SEED, simulated_seconds=seconds, out_dir=run_dir,
                  overrides=overrides, progress=False, verbose=0)
+    prune_finished(run_dir, keep_checkpoints=False)  # a trial is never trained further
     recs = protocol.evaluate_task(task, f"sb3:{best}", TUNING_SPLIT, algo=algo.upper(), policy_name=str(run_dir),
                                   env_kwargs=env_kwargs)
     return {**protocol.score_cells(task, recs, *anchors), "simulated_seconds": seconds}
