@@ -202,8 +202,8 @@ def test_every_shipped_choice_was_searched_in_its_declared_space_and_its_edges_a
 
     choices = list(_shipped_choices())
     assert choices
-    rows = (row.strip("| ").split(" | ") for row in doc_tables.tuned_references().splitlines()[2:])
-    table = {(cells[0], cells[1]): cells[3] for cells in rows}
+    lines = doc_tables.tuned_references().splitlines()[2:] + doc_tables.tuned_learners().splitlines()[2:]
+    table = {(cells[0], cells[1]): cells[3] for cells in (row.strip("| ").split(" | ") for row in lines)}
     for name, task, policy, entry in choices:
         declared = {**tuning.SEARCH_SPACES, **tuning.LEARNER_SPACES}[policy]
         assert entry["space"] == {k: list(v) for k, v in declared.items()}, (name, task, policy)
@@ -211,9 +211,8 @@ def test_every_shipped_choice_was_searched_in_its_declared_space_and_its_edges_a
         assert entry["search"] == tuning.TUNING_SEARCH, (name, task, policy)
         assert tuning.ranked_alike(entry), (name, task, policy)  # no failed trial outranked a finished one
         edges = [k for k, v in entry["config"].items() if tuning.at_edge(policy, k, v)]
-        if policy in tuning.SEARCH_SPACES:
-            shown = table[(task, f"`{policy}_tuned`")]
-            assert all(k in shown for k in edges) and (edges or shown == "—"), (task, policy, shown)
+        shown = table[(task, f"`{policy}_tuned`" if policy in tuning.SEARCH_SPACES else f"`{policy}`")]
+        assert all(k in shown for k in edges) and (edges or shown == "—"), (task, policy, shown)
 
 
 def _entry(rows, default, **extra):
@@ -252,3 +251,18 @@ def test_an_entry_searched_with_failures_ranked_above_finished_trials_is_searche
     kept = {**base, **_entry([(0.4, False), (0.0, True)], (0.3, False))}
     (tmp_path / tuning.TUNED).write_text(json.dumps({"TruckSeat": {"skyhook": kept}}))
     assert tuning._finished(tmp_path, "TruckSeat", "skyhook", 2, tuning.SEARCH_SPACES["skyhook"]) == kept
+
+
+def test_the_learners_table_shows_each_shipped_choice_and_its_edges(tmp_path, monkeypatch):
+    from train import doc_tables
+
+    monkeypatch.setattr(tuning, "LEARNERS_TUNED_PATH", tmp_path / "none.json")
+    assert doc_tables.tuned_learners() == "No learner's choices are shipped yet."
+    entry = {**_entry([(0.5, False), (0.0, True)], (0.0, True)), "validation_score": 0.5,
+             "config": {"algo_kwargs.learning_rate": 9.9e-4, "decimation": 10, "zero_init": True}}
+    path = tmp_path / "tuned_learners.json"
+    path.write_text(json.dumps({"tasks": {"TruckSeat": {"ppo_residual": entry}}}))
+    monkeypatch.setattr(tuning, "LEARNERS_TUNED_PATH", path)
+    row = doc_tables.tuned_learners().splitlines()[2]
+    assert row == ("| TruckSeat | `ppo_residual` | algo_kwargs.learning_rate 0.00099, decimation 10, zero_init True | "
+                   "algo_kwargs.learning_rate (high) | 0.500 | 0.000 | 2: 0.500, 1 |")

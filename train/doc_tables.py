@@ -20,7 +20,7 @@ import json
 import re
 import sys
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 __all__ = ["ROOT", "GENERATORS", "doc_files", "render", "stale_regions", "main"]
 
@@ -235,30 +235,53 @@ def shipped_agents() -> str:
     return "\n".join(out)
 
 
-def tuned_references() -> str:
-    """Per task and tuned reference, the chosen options, those at an edge of their range
-    (``train.tuning.at_edge``), and the validation scores of the search
-    (``baselines/data/tuned.json``, written by ``python -m train.tuning --ship``)."""
-    import baselines
+def _tuned_table(tasks: Mapping[str, Mapping[str, Any]], policies: Sequence[str], label: Callable[[str], str]) -> str:
+    """The table of shipped tuning choices (``tasks``: a shipped file's ``tasks``) of ``policies``:
+    per task, the chosen options, those at an edge of their range (``train.tuning.at_edge``) and
+    the search's validation scores."""
     from seat_env.benchmark import OFFICIAL_TASKS
 
-    from .tuning import SEARCH_SPACES, at_edge
+    from .tuning import at_edge
 
-    tuned = baselines._tuned()
+    def shown(v: Any) -> str:
+        return f"{v:.3g}" if isinstance(v, float) else str(v)
+
     out = ["| task | policy | chosen options | at an edge of its range | validation score | its defaults' | "
            "trials: median score, failed |",
            "| --- | --- | --- | --- | --- | --- | --- |"]
-    for task in [t for t in OFFICIAL_TASKS if t in tuned["tasks"]]:
-        for policy in [p for p in SEARCH_SPACES if p in tuned["tasks"][task]]:
-            e = tuned["tasks"][task][policy]
-            opts = ", ".join(f"{k} {v:.3g}" for k, v in sorted(e["config"].items())) or "its defaults"
+    for task in [t for t in OFFICIAL_TASKS if t in tasks]:
+        for policy in [p for p in policies if p in tasks[task]]:
+            e = tasks[task][policy]
+            opts = ", ".join(f"{k} {shown(v)}" for k, v in sorted(e["config"].items())) or "its defaults"
             edges = ", ".join(f"{k} ({edge})" for k, v in sorted(e["config"].items())
                               if (edge := at_edge(policy, k, v)) is not None) or "—"
             scores = sorted(r["score"] for r in e["rows"])
             failed = sum(bool(r["failed"]) for r in e["rows"])
-            out.append(f"| {task} | `{policy}{baselines.TUNED_SUFFIX}` | {opts} | {edges} | {e['validation_score']:.3f} | "
+            out.append(f"| {task} | `{label(policy)}` | {opts} | {edges} | {e['validation_score']:.3f} | "
                        f"{e['default']['score']:.3f} | {len(e['rows'])}: {scores[len(scores) // 2]:.3f}, {failed} |")
     return "\n".join(out)
+
+
+def tuned_references() -> str:
+    """Per task and tuned reference, the chosen options, those at an edge of their range, and the
+    validation scores of the search (``baselines/data/tuned.json``, written by ``python -m
+    train.tuning --ship``)."""
+    import baselines
+
+    from .tuning import SEARCH_SPACES
+
+    return _tuned_table(baselines._tuned()["tasks"], list(SEARCH_SPACES), lambda p: f"{p}{baselines.TUNED_SUFFIX}")
+
+
+def tuned_learners() -> str:
+    """:func:`tuned_references` of the learners (``train/configs/tuned_learners.json``, which a
+    sweep entry's ``tuned:`` reads); a sentence while none is shipped."""
+    from .tuning import LEARNER_SPACES, LEARNERS_TUNED_PATH
+
+    if not LEARNERS_TUNED_PATH.is_file():
+        return "No learner's choices are shipped yet."
+    tasks = json.loads(LEARNERS_TUNED_PATH.read_text(encoding="utf-8"))["tasks"]
+    return _tuned_table(tasks, list(LEARNER_SPACES), lambda p: p)
 
 
 # --------------------------------------------------------------------------- shipped results
@@ -443,6 +466,7 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "seat_certificates": seat_certificates,
     "shipped_agents": shipped_agents,
     "tuned_references": tuned_references,
+    "tuned_learners": tuned_learners,
     "results_aggregate": results_aggregate,
     "results_summary": results_summary,
     "run_times": run_times,
