@@ -176,11 +176,13 @@ def test_a_learner_tuning_trains_each_trial_and_a_sweep_entry_takes_its_choice(t
 
 
 def test_a_choice_at_an_edge_of_its_range_is_named():
-    space = {"f": (0.5, 8.0), "d": [1, 2, 5, 10]}
+    space = {"f": (0.5, 8.0), "d": [1, 2, 5, 10], "z": [False, True], "u": [0.9, 0.5]}
     assert tuning.at_edge("skyhook", "f", 7.94, space) == "high"
     assert tuning.at_edge("skyhook", "f", 0.51, space) == "low"
     assert tuning.at_edge("skyhook", "f", 2.0, space) is None
-    assert tuning.at_edge("ppo", "d", 10, space) is None  # a list of choices has no edge
+    # an ordered list of numbers has ends (a decision interval of 10 may want 20); yes/no and unordered lists not
+    assert [tuning.at_edge("ppo", "d", d, space) for d in (1, 2, 5, 10)] == ["low", None, None, "high"]
+    assert tuning.at_edge("ppo", "z", True, space) is None and tuning.at_edge("ppo", "u", 0.5, space) is None
     assert tuning.at_edge("smc_qft", "alpha_fraction", 0.949) is None  # short of the stability limit by design
     assert tuning.at_edge("smc_qft", "alpha_fraction", 0.0201) == "low"
 
@@ -259,10 +261,10 @@ def test_the_learners_table_shows_each_shipped_choice_and_its_edges(tmp_path, mo
     monkeypatch.setattr(tuning, "LEARNERS_TUNED_PATH", tmp_path / "none.json")
     assert doc_tables.tuned_learners() == "No learner's choices are shipped yet."
     entry = {**_entry([(0.5, False), (0.0, True)], (0.0, True)), "validation_score": 0.5,
-             "config": {"algo_kwargs.learning_rate": 9.9e-4, "decimation": 10, "zero_init": True}}
+             "config": {"algo_kwargs.learning_rate": 2.9e-3, "decimation": 20, "zero_init": True}}
     path = tmp_path / "tuned_learners.json"
     path.write_text(json.dumps({"tasks": {"TruckSeat": {"ppo_residual": entry}}}))
     monkeypatch.setattr(tuning, "LEARNERS_TUNED_PATH", path)
     row = doc_tables.tuned_learners().splitlines()[2]
-    assert row == ("| TruckSeat | `ppo_residual` | algo_kwargs.learning_rate 0.00099, decimation 10, zero_init True | "
-                   "algo_kwargs.learning_rate (high) | 0.500 | 0.000 | 2: 0.500, 1 |")
+    assert row == ("| TruckSeat | `ppo_residual` | algo_kwargs.learning_rate 0.0029, decimation 20, zero_init True | "
+                   "algo_kwargs.learning_rate (high), decimation (high) | 0.500 | 0.000 | 2: 0.500, 1 |")

@@ -67,12 +67,12 @@ EDGE_FRACTION = 0.05
 #: seat's edits: ``train/configs``). The decision interval (``decimation``, control periods per
 #: decision) is a declared hyperparameter of every learner, searched the same way for each.
 LEARNER_SPACES: dict[str, dict[str, Any]] = {
-    "ppo": {"algo_kwargs.learning_rate": (3e-5, 1e-3), "algo_kwargs.gamma": [0.98, 0.99, 0.995, 0.999],
-            "decimation": [1, 2, 5, 10], "policy_kwargs.log_std_init": [-3.0, -2.0, -1.0]},
+    "ppo": {"algo_kwargs.learning_rate": (3e-5, 3e-3), "algo_kwargs.gamma": [0.98, 0.99, 0.995, 0.999],
+            "decimation": [1, 2, 5, 10, 20], "policy_kwargs.log_std_init": [-3.0, -2.0, -1.0]},
     "sac": {"algo_kwargs.learning_rate": (1e-4, 3e-3), "algo_kwargs.gamma": [0.95, 0.98, 0.99, 0.995],
-            "decimation": [1, 2, 5, 10], "algo_kwargs.tau": (0.001, 0.05)},
+            "decimation": [1, 2, 5, 10, 20], "algo_kwargs.tau": (0.001, 0.05)},
     "td3": {"algo_kwargs.learning_rate": (1e-4, 3e-3), "algo_kwargs.gamma": [0.95, 0.98, 0.99, 0.995],
-            "decimation": [1, 2, 5, 10], "algo_kwargs.tau": (0.001, 0.05)},
+            "decimation": [1, 2, 5, 10, 20], "algo_kwargs.tau": (0.001, 0.05)},
 }
 # SBX's SAC and TD3 take SB3's arguments with SB3's defaults (train/configs/sbx_*): the same spaces
 LEARNER_SPACES.update({f"sbx_{name}": LEARNER_SPACES[name] for name in ("sac", "td3")})
@@ -109,17 +109,21 @@ TUNED = "tuned.json"
 LEARNERS_TUNED_PATH = Path(__file__).resolve().parent / "configs" / "tuned_learners.json"
 
 
-def at_edge(policy: str, key: str, value: float, space: Mapping[str, Any] | None = None) -> str | None:
+def at_edge(policy: str, key: str, value: Any, space: Mapping[str, Any] | None = None) -> str | None:
     """``"low"`` or ``"high"`` where ``value`` lies within :data:`EDGE_FRACTION` of that end of
     ``policy``'s log-uniform range for ``key`` (its declared space, or ``space``; a range is a
-    tuple): a choice the range may have cut short. ``None`` otherwise, and for a list of choices
-    or a declared :data:`PLANT_EDGES` end."""
+    tuple), or is the first or last of an ordered list of numbers (a discount, a decision
+    interval): a choice the range may have cut short. ``None`` otherwise, for a list of
+    unordered choices (yes/no) and for a declared :data:`PLANT_EDGES` end."""
     spec = (space if space is not None else {**SEARCH_SPACES, **LEARNER_SPACES}[policy])[key]
-    if not isinstance(spec, tuple):
+    if isinstance(spec, tuple):
+        lo, hi = (float(x) for x in spec)
+        pos = math.log(float(value) / lo) / math.log(hi / lo)
+        edge = "low" if pos < EDGE_FRACTION else "high" if pos > 1.0 - EDGE_FRACTION else None
+    elif all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in spec) and list(spec) == sorted(spec):
+        edge = "low" if value == spec[0] else "high" if value == spec[-1] else None
+    else:
         return None
-    lo, hi = (float(x) for x in spec)
-    pos = math.log(float(value) / lo) / math.log(hi / lo)
-    edge = "low" if pos < EDGE_FRACTION else "high" if pos > 1.0 - EDGE_FRACTION else None
     return None if PLANT_EDGES.get((policy, key)) == edge else edge
 
 
