@@ -352,7 +352,8 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
                 param_space={k: _sampler(v) for k, v in checked.items()},
                 tune_config=tune.TuneConfig(num_samples=trials, metric="objective", mode="max",
                                             search_alg=_searcher(seed)),
-                run_config=tune.RunConfig(verbose=0, storage_path=str(Path(out or ".").resolve() / "ray_results")))
+                run_config=tune.RunConfig(verbose=0, storage_path=str(Path(out or ".").resolve() / "ray_results"),
+                                          callbacks=[_progress(f"{policy} on {name}", trials)] if progress else None))
             grid = tuner.fit()
         finally:
             if started:
@@ -382,6 +383,29 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
               f"{best['config'] or 'its defaults'} ({trials} trials; defaults {best['default']['score']:.4g})",
               file=sys.stderr, flush=True)
     return best
+
+
+def _progress(what: str, total: int) -> Any:
+    """A Ray Tune callback that prints each trial's result as it ends (a learner's trial takes
+    seconds to minutes): ``[tune] WHAT: trial k/N score s (best b), t s``."""
+    import time
+
+    from ray import tune
+
+    class Progress(tune.Callback):
+        def __init__(self) -> None:
+            self.done, self.best, self.t0 = 0, None, time.monotonic()
+
+        def on_trial_result(self, iteration, trials, trial, result, **info):  # noqa: ANN001
+            self.done += 1
+            key = rank_key(result)
+            self.best = key if self.best is None or key > self.best else self.best
+            fail = " (failed)" if result["failed"] else ""
+            print(f"[tune] {what}: trial {self.done}/{total} score {result['score']:.4g}{fail}, best "
+                  f"{self.best[1]:.4g}{'' if self.best[0] else ' (failed)'}, {time.monotonic() - self.t0:.0f} s",
+                  file=sys.stderr, flush=True)
+
+    return Progress()
 
 
 def _store(out: str | Path | None, task: str, policy: str, entry: Mapping[str, Any]) -> None:
