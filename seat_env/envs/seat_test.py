@@ -256,7 +256,7 @@ class _Rigs(ViewOwner):
         self._signals = np.zeros((len(_SIGNALS), n))  # the rows of _SIGNALS ("zero" stays 0)
         self._obs_rows = np.array([_ROW[_OBS_SIGNAL.get(name, name)] for name in self.observation_names])
         self._obs = np.zeros((n, len(self.observation_names)), dtype=np.float32)
-        self._at_rest = np.zeros(n, dtype=bool)  # no rig terminated: what observe() reads
+        self._none_terminated = np.zeros(n, dtype=bool)  # the terminated flags observe() passes: NaN stays NaN
         self._bind_views()
 
     def _bind_views(self) -> None:
@@ -334,7 +334,7 @@ class _Rigs(ViewOwner):
     def observe(self) -> np.ndarray:
         """``(n, n_obs)`` float32 observations of every rig (a new array), from the signals of
         its state now (which the next ``info`` reads): a reset's; a step computes its own."""
-        _rig_observe(self.state, self.out, self.prev_action, self._at_rest, self._signals, self._obs_rows,
+        _rig_observe(self.state, self.out, self.prev_action, self._none_terminated, self._signals, self._obs_rows,
                      self.obs_scale, OBS_BOUND, self._obs)
         return self._obs.copy()
 
