@@ -34,6 +34,13 @@ CURVE_EPISODES = protocol.MIN_EPISODES
 CURVE_FILE = "validation_curve.json"
 
 
+def _curve_key(task: str, episodes: int, env_kwargs: Mapping[str, Any]) -> str:
+    """Which cells a curve's scores and anchors are on: the task's validation cells, their
+    episodes, any ``env_kwargs``."""
+    kw = f"/{json.dumps(dict(env_kwargs), sort_keys=True)}" if env_kwargs else ""
+    return f"{protocol.task_name(task)}/validation/x{int(episodes)}{kw}"
+
+
 def validation_curve(run_dir: str | Path, task: str, episodes: int = CURVE_EPISODES, every: int = 1,
                      progress: bool = True, env_kwargs: Mapping[str, Any] | None = None,
                      anchors: Mapping[str, Any] | None = None) -> dict[str, list[float]]:
@@ -63,7 +70,7 @@ def validation_curve(run_dir: str | Path, task: str, episodes: int = CURVE_EPISO
     store = run / CURVE_FILE
     have = json.loads(store.read_text(encoding="utf-8")) if store.is_file() else {}
     kw = dict(env_kwargs or {})
-    entry = have.setdefault(f"{name}/validation/x{int(episodes)}" + (f"/{json.dumps(kw, sort_keys=True)}" if kw else ""), {})
+    entry = have.setdefault(_curve_key(name, episodes, kw), {})
     if "anchors" not in entry and anchors is not None:
         entry["anchors"] = dict(anchors)
     if "anchors" not in entry:
@@ -101,7 +108,7 @@ def curve_anchors(out: str | Path, task: str, episodes: int = CURVE_EPISODES,
 
     path = Path(out) / "curve_anchors.json"
     kw = dict(env_kwargs or {})
-    key = f"{protocol.task_name(task)}/validation/x{int(episodes)}" + (f"/{json.dumps(kw, sort_keys=True)}" if kw else "")
+    key = _curve_key(task, episodes, kw)
     have = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
     if key not in have:
         cells = protocol.anchor_cells(protocol.task_name(task), "validation", kw, episodes=int(episodes))
