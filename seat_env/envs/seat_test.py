@@ -429,11 +429,6 @@ class SeatTestEnv(IndependentCopy, gym.Env):
         if render_mode is not None:
             raise ValueError(f"render_mode: the rig renders nothing, got {render_mode!r}")
         self._rigs = r = _Rigs(1, input_class, load, episode_duration, params, rig, n_substeps, observation)
-        self.input_class, self.load, self.load_mass, self.observation = r.input_class, r.load, r.load_mass, observation
-        self.params, self.rig, self.episode_duration, self.n_steps, self.dt = r.params, r.rig, r.episode_duration, \
-            r.n_steps, r.dt
-        self.observation_names, self.observation_units, self.obs_scale = r.observation_names, r.observation_units, \
-            r.obs_scale
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (len(r.obs_scale),), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self._started = False
@@ -566,6 +561,12 @@ class SeatTestVectorEnv(IndependentCopy, VectorEnv):
         return self._rigs.nominal_params()
 
 
+#: The rig's configuration, as the single env shows it (read from its :class:`_Rigs`).
+_RIG_CONFIG = ("input_class", "load", "load_mass", "observation", "params", "rig", "episode_duration", "n_steps", "dt",
+               "observation_names", "observation_units", "obs_scale")
+for _name in _RIG_CONFIG:
+    setattr(SeatTestEnv, _name, property(lambda self, _n=_name: getattr(self._rigs, _n), doc=f"The rig's ``{_name}``."))
+del _name
 SeatTestEnv.__doc__ = SeatTestEnv.__doc__.format(parameters=_PARAMETERS_DOC)
 SeatTestVectorEnv.__doc__ = SeatTestVectorEnv.__doc__.format(parameters=_PARAMETERS_DOC)
 
