@@ -319,7 +319,7 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
     files = []
     if plots and agg:
         files = _plots(rep, tasks, table, scores, agg, poi)
-        for kind, (ylabel, name) in CURVE_PLOTS.items():
+        for kind, (_, ylabel, name) in CURVE_PLOTS.items():
             curves = learning_curves(table, tasks, kind=kind)
             if curves:
                 files.append(_plot_learning_curves(rep, curves, ylabel, name))
@@ -333,13 +333,11 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
 CURVE_RESAMPLES = 500
 
 
-#: The curves a report plots: a result line's key -> (the plot's y label, its file's stem). A
-#: line's ``learning_curve`` holds the training-time evaluations' mean returns, its
-#: ``validation_curve`` (a sweep file's ``validation_curve: K``) checkpoints' validation scores.
-CURVE_PLOTS = {"learning_curve": ("training-time evaluation return (IQM)", "learning_curves"),
-               "validation_curve": ("validation score (IQM; smc_qft = 1, passive = 0)", "validation_curves")}
-#: Each curve's values under its key.
-_CURVE_VALUES = {"learning_curve": "mean_return", "validation_curve": "score"}
+#: The curves a report plots: a result line's key -> (the curve's values under it, the plot's y
+#: label, its file's stem). A line's ``learning_curve`` holds the training-time evaluations' mean
+#: returns, its ``validation_curve`` (a sweep file's ``validation_curve: K``) checkpoints' scores.
+CURVE_PLOTS = {"learning_curve": ("mean_return", "training-time evaluation return (IQM)", "learning_curves"),
+               "validation_curve": ("score", "validation score (IQM; smc_qft = 1, passive = 0)", "validation_curves")}
 
 
 def learning_curves(table: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]], tasks: Sequence[str],
@@ -351,7 +349,7 @@ def learning_curves(table: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]
     its 95 % bootstrap interval at every point that all of the learner's seeds reached
     (``{task: {algorithm: {"simulated_seconds", "iqm", "low", "high", "seeds"}}}``), the
     sample-efficiency curve of rliable."""
-    value = _CURVE_VALUES[kind]
+    value = CURVE_PLOTS[kind][0]
     out: dict[str, dict[str, dict[str, list[float]]]] = {}
     for t in tasks:
         for a, per in table.items():
