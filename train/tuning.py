@@ -67,8 +67,8 @@ EDGE_FRACTION = 0.05
 #: seat's edits: ``train/configs``). The decision interval (``decimation``, control periods per
 #: decision) is a declared hyperparameter of every learner, searched the same way for each.
 LEARNER_SPACES: dict[str, dict[str, Any]] = {
-    "ppo": {"algo_kwargs.learning_rate": (3e-5, 3e-3), "algo_kwargs.gamma": [0.98, 0.99, 0.995, 0.999],
-            "decimation": [1, 2, 5, 10, 20], "policy_kwargs.log_std_init": [-3.0, -2.0, -1.0]},
+    "ppo": {"algo_kwargs.learning_rate": (1e-5, 3e-3), "algo_kwargs.gamma": [0.98, 0.99, 0.995, 0.999, 0.9995],
+            "decimation": [1, 2, 5, 10, 20], "policy_kwargs.log_std_init": [-4.0, -3.0, -2.0, -1.0]},
     "sac": {"algo_kwargs.learning_rate": (1e-4, 3e-3), "algo_kwargs.gamma": [0.95, 0.98, 0.99, 0.995],
             "decimation": [1, 2, 5, 10, 20], "algo_kwargs.tau": (0.001, 0.05)},
     "td3": {"algo_kwargs.learning_rate": (1e-4, 3e-3), "algo_kwargs.gamma": [0.95, 0.98, 0.99, 0.995],
