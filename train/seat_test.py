@@ -113,6 +113,7 @@ def run_episodes(policy: Any, env_kwargs: dict[str, Any], seeds: Sequence[int],
 
     env, pol = _rig_with_policy(policy, env_kwargs)
     layout = env.unwrapped.observation
+    env.close()  # it resolved the policy and its layout; the runs step the vector env
     env.close()
     n = len(seeds)
     venv = gym.make_vec("SeatEnv/SeatTest-v0", num_envs=n, vectorization_mode="vector_entry_point",
