@@ -346,6 +346,13 @@ def test_vector_env_is_made_by_gymnasium_and_refuses_bad_input():
     assert venv.observation_space.shape == (2, 13) and venv.action_space.shape == (2, 1)
     obs, _ = venv.reset(seed=0)
     assert venv.observation_space.contains(obs)
+    single = gym.make(RIG_ID, input_class="EM6", episode_duration=2.0, observation="truck").unwrapped
+    truck = gym.make_vec(RIG_ID, num_envs=2, vectorization_mode="vector_entry_point", input_class="EM6",
+                         episode_duration=2.0, observation="truck").unwrapped
+    for name in ("input_class", "load", "load_mass", "observation", "episode_duration", "n_steps", "dt",
+                 "observation_names", "observation_units"):  # the rig's configuration, read alike
+        assert getattr(truck, name) == getattr(single, name), name
+    assert truck.observation == "truck" and venv.unwrapped.observation == "rig"
     with pytest.raises(ValueError, match=r"action must have shape \(2, 1\)"):
         venv.step(np.zeros((3, 1)))
     with pytest.raises(ValueError, match="action must be finite"):

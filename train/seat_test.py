@@ -65,20 +65,26 @@ def observation_layout(pol: Any) -> str:
     return "truck" if trained and trained != RIG_ID else "rig"
 
 
-def _rig_with_policy(policy: Any, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
-    """The rig (in the layout the policy reads) and the resolved policy."""
+def _rig_with_policy(policy: Any, env_kwargs: dict[str, Any], num_envs: int | None = None) -> tuple[Any, Any]:
+    """The rig (in the layout the policy reads) and the resolved policy: the single rig, or with
+    ``num_envs`` the native vector rig of that many envs."""
     import gymnasium as gym
 
     import seat_env  # noqa: F401  (registers the rig)
 
     from .evaluate import resolve_policy
 
-    env = gym.make("SeatEnv/SeatTest-v0", **env_kwargs)
+    def rig(**kwargs: Any) -> Any:
+        if num_envs is None:
+            return gym.make("SeatEnv/SeatTest-v0", **kwargs)
+        return gym.make_vec("SeatEnv/SeatTest-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs)
+
+    env = rig(**env_kwargs)
     pol = resolve_policy(policy, env)
     layout = observation_layout(pol)
     if layout != env.unwrapped.observation:
         env.close()
-        env = gym.make("SeatEnv/SeatTest-v0", **{**env_kwargs, "observation": layout})
+        env = rig(**{**env_kwargs, "observation": layout})
     return env, pol
 
 
@@ -109,15 +115,8 @@ def run_episodes(policy: Any, env_kwargs: dict[str, Any], seeds: Sequence[int],
     observation layout it reads (:func:`observation_layout`), all in one
     ``SeatTestVectorEnv`` (env ``i`` steps as the single rig with ``seeds[i]``): per seed its
     episode metrics and, with ``keep_records``, the platform and cushion acceleration records (m/s²)."""
-    import gymnasium as gym
-
-    env, pol = _rig_with_policy(policy, env_kwargs)
-    layout = env.unwrapped.observation
-    env.close()  # it resolved the policy and its layout; the runs step the vector env
-    env.close()
     n = len(seeds)
-    venv = gym.make_vec("SeatEnv/SeatTest-v0", num_envs=n, vectorization_mode="vector_entry_point",
-                        **{**env_kwargs, "observation": layout})
+    venv, pol = _rig_with_policy(policy, env_kwargs, num_envs=n)
     rigs = venv.unwrapped._rigs
     obs, info = venv.reset(seed=list(seeds))
     pol.reset(venv.unwrapped.nominal_params(), n)

@@ -561,12 +561,13 @@ class SeatTestVectorEnv(IndependentCopy, VectorEnv):
         return self._rigs.nominal_params()
 
 
-#: The rig's configuration, as the single env shows it (read from its :class:`_Rigs`).
+#: The rig's configuration, as both envs show it (read from their :class:`_Rigs`; the same for every env).
 _RIG_CONFIG = ("input_class", "load", "load_mass", "observation", "params", "rig", "episode_duration", "n_steps", "dt",
                "observation_names", "observation_units", "obs_scale")
-for _name in _RIG_CONFIG:
-    setattr(SeatTestEnv, _name, property(lambda self, _n=_name: getattr(self._rigs, _n), doc=f"The rig's ``{_name}``."))
-del _name
+for _cls in (SeatTestEnv, SeatTestVectorEnv):
+    for _name in _RIG_CONFIG:
+        setattr(_cls, _name, property(lambda self, _n=_name: getattr(self._rigs, _n), doc=f"The rig's ``{_name}``."))
+del _cls, _name
 SeatTestEnv.__doc__ = SeatTestEnv.__doc__.format(parameters=_PARAMETERS_DOC)
 SeatTestVectorEnv.__doc__ = SeatTestVectorEnv.__doc__.format(parameters=_PARAMETERS_DOC)
 
