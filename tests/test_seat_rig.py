@@ -265,6 +265,10 @@ def test_a_policy_reads_the_rig_in_the_layout_it_was_trained_in_or_is_refused():
     with pytest.raises(ValueError, match=r"policy .* does not fit the rig: it cannot act on the rig's observation "
                                          r"\(13 entries"):
         check_fits_rig(_Policy(12))  # a truck-sized input that does not say where it was trained
+    with pytest.raises(ValueError, match=r"trained on 'SeatEnv/PaperSeat-v2' does not fit the rig: .*seat_only model"):
+        check_fits_rig(_Policy(12, trained_on="SeatEnv/PaperSeat-v2"))  # the seat-only model's scales and force
+    with pytest.raises(ValueError, match=r"trained on 'SeatEnv/Moon-v0': not a registered env"):
+        check_fits_rig(_Policy(12, trained_on="SeatEnv/Moon-v0"))
     with pytest.raises(ValueError, match=r"action of shape \(1, 2\), the rig takes one spool command per env"):
         check_fits_rig(_Policy(13, n_act=2))
 

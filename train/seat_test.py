@@ -57,12 +57,27 @@ def _log(msg: str) -> None:
 
 def observation_layout(pol: Any) -> str:
     """The rig's observation layout (``seat_env.envs.seat_test.RIG_OBSERVATIONS``) a resolved
-    policy reads: ``"truck"`` for a model trained on a truck task (its ``trained_on``, from its
-    sidecar), the rig's own ``"rig"`` for every other (the references read entries by name)."""
+    policy reads: ``"truck"`` for a model trained on a task of the truck model (its ``trained_on``,
+    from its sidecar), the rig's own ``"rig"`` for every other (the references read entries by
+    name). A model trained on another model's task (PaperSeat's seat-only model: other scales, a
+    force command) is refused (``ValueError`` naming its env): the rig shows it no input it read."""
+    import gymnasium as gym
+
+    from seat_env.envs import make_config
     from seat_env.envs.seat_test import RIG_ID
 
     trained = getattr(pol, "trained_on", None)
-    return "truck" if trained and trained != RIG_ID else "rig"
+    if not trained or trained == RIG_ID:
+        return "rig"
+    try:
+        task = gym.spec(trained).kwargs
+    except gym.error.Error as exc:
+        raise ValueError(f"policy trained on {trained!r}: not a registered env ({exc})") from None
+    model = make_config(**task).model if "task" in task else None
+    if model != "truck":
+        raise ValueError(f"policy trained on {trained!r} does not fit the rig: the rig shows the truck tasks' "
+                         f"observation or its own, not that env's ({model or 'not a seat task'} model)")
+    return "truck"
 
 
 def _rig_with_policy(policy: Any, env_kwargs: dict[str, Any], num_envs: int | None = None) -> tuple[Any, Any]:
