@@ -316,10 +316,17 @@ def test_vector_env_steps_each_rig_as_the_single_env_across_autoresets():
     n, seeds, steps = 3, [3, 4, 9], 2000  # 1.5 episodes of 1.2 s (1200 periods), an autoreset between
     venv = SeatTestVectorEnv(num_envs=n, input_class="EM1", episode_duration=1.2, observation="truck")
     singles = [SeatTestEnv(input_class="EM1", episode_duration=1.2, observation="truck") for _ in range(n)]
+    def same_reset_info(info, i, single_info):  # the single rig's reset info, env i's masked entries
+        assert info["_record_seed"][i] and info["record_seed"][i] == single_info["record_seed"]
+        assert info["_true_params"][i] and info["true_params"]["seat"]["k1"][i] == single_info["true_params"]["seat"]["k1"]
+        assert info["load_mass"][i] == single_info["load_mass"] and info["nominal_params"]["model"][i] == "rig"
+
     obs, info = venv.reset(seed=seeds)
-    assert list(info["record_seed"]) == seeds and info["nominal_params"]["model"][0] == "rig"
-    single_obs = [env.reset(seed=s)[0] for env, s in zip(singles, seeds)]
-    np.testing.assert_array_equal(obs, np.stack(single_obs))
+    assert list(info["record_seed"]) == seeds
+    firsts = [env.reset(seed=s) for env, s in zip(singles, seeds)]
+    np.testing.assert_array_equal(obs, np.stack([o for o, _ in firsts]))
+    for i, (_, single_info) in enumerate(firsts):
+        same_reset_info(info, i, single_info)
     ended = np.zeros(n, dtype=bool)
     metrics_seen = 0
     for t in range(steps):
@@ -327,8 +334,11 @@ def test_vector_env_steps_each_rig_as_the_single_env_across_autoresets():
         obs, rew, term, trunc, info = venv.step(acts)
         for i, env in enumerate(singles):
             if ended[i]:  # the vector env resets env i in this step: the single env's reset()
-                o, r_, te, tr = env.reset()[0], 0.0, False, False
+                o, single_info = env.reset()
+                r_, te, tr = 0.0, False, False
+                same_reset_info(info, i, single_info)
             else:
+                assert not info.get("_record_seed", np.zeros(n, dtype=bool))[i]  # reset info only where reset
                 o, r_, te, tr, inf = env.step(acts[i])
                 assert info["cushion_accel"][i] == inf["cushion_accel"] and info["_cushion_accel"][i]
                 if te or tr:
@@ -339,6 +349,11 @@ def test_vector_env_steps_each_rig_as_the_single_env_across_autoresets():
             assert (rew[i], term[i], trunc[i]) == (r_, te, tr)
         ended = term | trunc
     assert metrics_seen == n
+    obs, info = venv.reset()  # no seed: every env continues its generator, as each single env does
+    for i, env in enumerate(singles):
+        o, single_info = env.reset()
+        np.testing.assert_array_equal(obs[i], o)
+        same_reset_info(info, i, single_info)
 
 
 def test_vector_env_is_made_by_gymnasium_and_refuses_bad_input():

@@ -488,9 +488,11 @@ class SeatTestVectorEnv(IndependentCopy, VectorEnv):
     that ended is reset by the next ``step``, which ignores its action and returns its first
     observation with reward 0); env ``i`` steps exactly as a :class:`SeatTestEnv` reset with the
     same record seed. ``reset(seed=s)`` gives env ``i`` the record seed ``s + i`` (a list: one per
-    env); later records' seeds come from the env's generator. ``info`` holds every step key of
-    :data:`RIG_INFO_KEYS` per env, and ``episode_metrics`` (masked ``_episode_metrics``) for the
-    envs whose episode ended.
+    env); later records' seeds come from the env's generator, ``reset()`` without a seed
+    included. ``info`` holds every step key of :data:`RIG_INFO_KEYS` per env, ``episode_metrics``
+    (masked ``_episode_metrics``) for the envs whose episode ended, and the single rig's reset info
+    (``nominal_params``, ``true_params``, ``load_mass``, ``record_seed``, masked) for the envs the
+    step reset.
     {parameters}
     """
 
@@ -511,26 +513,40 @@ class SeatTestVectorEnv(IndependentCopy, VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._rngs: list[np.random.Generator] | None = None  # each env's record-seed generator, from its first reset
         self._started = False
 
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
         if options:
             raise ValueError(f"reset options are not supported, got {sorted(options)}")
         n = self.num_envs
-        if seed is None:
-            seeds = [int(c.generate_state(1)[0]) for c in np.random.SeedSequence().spawn(n)]
-        else:
+        if seed is not None:
             seeds = reset_seeds(seed, n)
-        # env i's generator is a single env's after reset(seed=seeds[i]): its later records alike
-        self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        self._rigs.reset_rows(range(n), seeds)
+            # env i's generator is a single env's after reset(seed=seeds[i]): its later records alike
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+        elif self._rngs is None:
+            seeds = [int(c.generate_state(1)[0]) for c in np.random.SeedSequence().spawn(n)]
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+        else:  # as a single env's reset() after its seeded one: the next seed from its generator
+            seeds = [int(g.integers(2**63 - 1)) for g in self._rngs]
+        rows = np.arange(n)
+        self._rigs.reset_rows(rows, seeds)
         self._autoreset[:] = False
         self._started = True
-        rows = np.arange(n)
-        info = {"nominal_params": _vector_info([self._rigs.nominal_params()], rows, n), "_nominal_params": _mask(rows, n),
-                "load_mass": np.full(n, self._rigs.load_mass), "_load_mass": _mask(rows, n),
-                "record_seed": np.array(seeds, dtype=np.int64), "_record_seed": _mask(rows, n)}
+        info: dict[str, Any] = {}
+        self._add_reset_info(info, rows, seeds)
         return self._rigs.observe(), info
+
+    def _add_reset_info(self, info: dict[str, Any], rows: np.ndarray, seeds: Sequence[int]) -> None:
+        """The single rig's reset info of envs ``rows`` (record seeds ``seeds``), in the vector layout."""
+        n = self.num_envs
+        mask = _mask(rows, n)
+        record_seed = np.zeros(n, dtype=np.int64)
+        record_seed[rows] = seeds
+        info.update({"nominal_params": _vector_info([self._rigs.nominal_params()], rows, n), "_nominal_params": mask,
+                     "true_params": _vector_info([self._rigs.params.as_dict()], rows, n), "_true_params": mask.copy(),
+                     "load_mass": np.full(n, self._rigs.load_mass), "_load_mass": mask.copy(),
+                     "record_seed": record_seed, "_record_seed": mask.copy()})
 
     def step(self, actions):
         if not self._started:
@@ -549,7 +565,9 @@ class SeatTestVectorEnv(IndependentCopy, VectorEnv):
             info["episode_metrics"] = _vector_info([r.metrics(int(j)) for j in ended], ended, n)
             info["_episode_metrics"] = _mask(ended, n)
         if again.size:
-            r.reset_rows(again, [int(self._rngs[j].integers(2**63 - 1)) for j in again])
+            seeds = [int(self._rngs[j].integers(2**63 - 1)) for j in again]
+            r.reset_rows(again, seeds)
+            self._add_reset_info(info, again, seeds)
             obs[again] = r.observe()[again]
             reward[again] = 0.0
             terminated[again] = truncated[again] = False
