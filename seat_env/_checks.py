@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["check_finite", "action_array", "lean_action"]
+__all__ = ["check_finite", "action_array", "spool_commands", "lean_action"]
 
 
 def check_finite(name: str, value: Any) -> float:
@@ -66,6 +66,28 @@ def action_array(action: Any, n_envs: int) -> np.ndarray:
     if a.dtype.kind not in "iuf":  # refused here to name the action as given, not its numpy value
         raise TypeError(_not_real(action, expected, a.dtype))
     return a
+
+
+def spool_commands(action: Any, n_envs: int) -> tuple[np.ndarray, np.ndarray]:
+    """The actions of ``n_envs`` envs as finite commands clipped to [-1, 1] (a new float64 array
+    of ``n_envs``: the caller's is never written) and which of them were clipped.
+
+    The action is read by :func:`action_array` (a ``TypeError`` naming a non-numeric one); its
+    shape must be ``(n_envs, 1)`` or ``(n_envs,)``, and a wrong shape, a masked entry or a
+    non-finite value raises ``ValueError`` naming it and the expected shape (the state unchanged).
+    """
+    expected = "(1,)" if n_envs == 1 else f"({n_envs}, 1)"
+    a = action_array(action, n_envs).astype(np.float64, copy=False)
+    if a.shape not in ((n_envs, 1), (n_envs,)):
+        raise ValueError(f"action must have shape {expected}, got {np.shape(action)}")
+    a = a.reshape(n_envs)
+    applied = np.minimum(np.maximum(a, -1.0), 1.0)
+    clipped = applied != a  # NaN included (NaN != NaN); it is refused below
+    if np.count_nonzero(clipped) and not np.isfinite(a).all():  # count_nonzero: cheaper than .any()
+        bad = np.flatnonzero(~np.isfinite(a))
+        raise ValueError(f"action must be finite; got {a[bad].tolist()} in env(s) {bad.tolist()} "
+                         "(the state is unchanged)")
+    return applied, clipped
 
 
 def _not_real(action: Any, expected: str, dtype: Any, why: str = "") -> str:

@@ -278,8 +278,9 @@ def test_bad_actions_and_rig_params_are_refused():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="finite"):
         env.step(np.array([np.nan]))
-    with pytest.raises(ValueError, match="shape"):
-        env.step(np.zeros(2))
+    for wrong in (np.zeros(2), np.zeros((1, 1, 1)), np.float64(0.1)):  # the truck envs' shapes: (1,) or (1, 1)
+        with pytest.raises(ValueError, match=r"action must have shape \(1,\), got"):
+            env.step(wrong)
     with pytest.raises(ValueError, match="end_stop_stiffness"):
         RigParams(end_stop_stiffness=-1.0)
     with pytest.raises(TypeError):

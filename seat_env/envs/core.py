@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import action_array, lean_action
+from .._checks import lean_action, spool_commands
 from .._views import ViewOwner
 from ..dynamics.common import stage_hermite_table
 from ..dynamics.truck import SMALL_BATCH
@@ -286,18 +286,7 @@ class SeatSimulation(ViewOwner):
         ``TypeError``, a wrong shape, a masked entry or a non-finite value ``ValueError``, each
         naming the action and the expected shape; nothing is changed then.
         """
-        expected = "(1,)" if self.n == 1 else f"({self.n}, 1)"
-        a = action_array(actions, self.n).astype(np.float64, copy=False)
-        if a.shape not in ((self.n, 1), (self.n,)) or (a.ndim == 1 and self.n != a.shape[0]):
-            raise ValueError(f"action must have shape {expected}, got {np.shape(actions)}")
-        a = a.reshape(self.n)
-        applied = np.minimum(np.maximum(a, -1.0), 1.0)  # a new array: the caller's is never written
-        clipped = applied != a  # NaN included (NaN != NaN); it is refused below
-        if np.count_nonzero(clipped) and not np.isfinite(a).all():  # count_nonzero: cheaper than .any()
-            bad = np.flatnonzero(~np.isfinite(a))
-            raise ValueError(f"action must be finite; got {a[bad].tolist()} in env(s) {bad.tolist()} "
-                             "(the state is unchanged)")
-        return applied, clipped
+        return spool_commands(actions, self.n)
 
     def step_one(self, action) -> tuple[list[float], bool]:
         """:meth:`step_arrays` of a single env (N = 1): ``(info row values as floats, clipped)``.

@@ -36,7 +36,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .._checks import action_array, check_finite, lean_action
+from .._checks import check_finite, lean_action, spool_commands
 from .._jit import entry_point, kernel
 from .._views import IndependentCopy, ViewOwner
 from ..dynamics.rig import (N_RIG_OUT, N_RIG_STATE, RIG_OUTPUT_NAMES, RIG_STATE_NAMES, RIG_SUBSTEPS, _rig_step,
@@ -349,20 +349,10 @@ class _Rigs(ViewOwner):
                 "max_stroke": float(np.max(np.abs(self.strokes[j, :k]))),
                 "end_stop_hits": float(end_stop_hits(self.strokes[j, :k], self.stroke_limit))}
 
-    def commands(self, action: Any, shape: tuple[int, ...]) -> np.ndarray:
+    def commands(self, action: Any) -> np.ndarray:
         """The actions as finite spool commands clipped to [-1, 1], read as the truck envs read
-        theirs (:func:`seat_env._checks.action_array`: a ``TypeError`` naming a non-numeric one; a
-        ``ValueError`` naming a wrong shape or a non-finite value; the state unchanged); remembers
-        which were clipped."""
-        a = action_array(action, self.n)
-        fits = a.size == 1 if self.n == 1 else a.shape in (shape, (self.n,))
-        if not fits:
-            raise ValueError(f"action must have shape {shape}, got {np.shape(action)}")
-        v = a.astype(np.float64).reshape(self.n)
-        if not np.isfinite(v).all():
-            raise ValueError(f"action must be finite, got {v[~np.isfinite(v)][0]!r} (the state is unchanged)")
-        applied = np.minimum(np.maximum(v, -1.0), 1.0)
-        np.not_equal(applied, v, out=self._clipped)
+        theirs (:func:`seat_env._checks.spool_commands`); remembers which were clipped."""
+        applied, self._clipped[:] = spool_commands(action, self.n)
         return applied
 
     def nominal_params(self) -> dict[str, Any]:
@@ -463,7 +453,7 @@ class SeatTestEnv(IndependentCopy, gym.Env):
         r = self._rigs
         lean = lean_action(action)
         if lean is None:  # converted, or refused naming it
-            v, clipped = float(r.commands(action, (1,))[0]), bool(r._clipped[0])
+            v, clipped = float(r.commands(action)[0]), bool(r._clipped[0])
         else:
             v, clipped = lean
         if not self._started or r.k[0] >= r.n_steps:
@@ -552,7 +542,7 @@ class SeatTestVectorEnv(IndependentCopy, VectorEnv):
         if not self._started:
             raise RuntimeError("step() before reset()")
         r, n = self._rigs, self.num_envs
-        applied = r.commands(actions, (n, 1))
+        applied = r.commands(actions)
         again = np.flatnonzero(self._autoreset)
         applied[again] = 0.0
         obs, reward, terminated, truncated = (x.copy() for x in r.step(applied))
