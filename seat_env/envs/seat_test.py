@@ -549,8 +549,10 @@ class SeatTestVectorEnv(IndependentCopy, VectorEnv):
         live = np.flatnonzero(~self._autoreset)
         ended = live[(terminated | truncated)[live]]
         info: dict[str, Any] = {}
-        for key, values in r.info_arrays().items():
-            info[key], info[f"_{key}"] = values, _mask(live, n)
+        masks = np.zeros((len(RIG_INFO_KEYS), n), dtype=bool)  # one allocation, a row per key
+        masks[:, live] = True
+        for (key, values), mask in zip(r.info_arrays().items(), masks):
+            info[key], info[f"_{key}"] = values, mask
         if ended.size:
             info["episode_metrics"] = _vector_info([r.metrics(int(j)) for j in ended], ended, n)
             info["_episode_metrics"] = _mask(ended, n)
@@ -562,7 +564,7 @@ class SeatTestVectorEnv(IndependentCopy, VectorEnv):
             reward[again] = 0.0
             terminated[again] = truncated[again] = False
         self._autoreset = terminated | truncated
-        return obs, reward.astype(np.float64), terminated, truncated, info
+        return obs, reward, terminated, truncated, info  # reward: a float64 copy already
 
     def nominal_params(self) -> dict[str, Any]:
         """What a seat controller may know (:meth:`_Rigs.nominal_params`), the same for every env."""
