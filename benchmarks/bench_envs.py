@@ -99,25 +99,20 @@ def measure(repeats: int, target: float) -> dict[str, float]:
         env.close()
     cart_note = f"CartPole, action {cart_action}: mean episode {cart_ep:.1f} steps (reset included)"
 
-    for n in VECTOR_NS:
-        fn, env = vector_stepper("CartPole-v1", n, cart_action, vectorization_mode="vector_entry_point")
-        cart_rate = best_rate(fn, 20, repeats, target)
-        env.close()
-        fn, env = vector_stepper("SeatEnv/TruckSeat-v1", n, seat_action)
-        rate = best_rate(fn, 5 if n == 4096 else 50, repeats, target)
-        env.close()
-        results.append((f"make_vec(TruckSeat, {n})", n, rate,
-                        f"make_vec(CartPole, {n}, vector_entry_point)", cart_rate, ""))
-
-    for n in RIG_VECTOR_NS:
-        fn, env = vector_stepper("CartPole-v1", n, cart_action, vectorization_mode="vector_entry_point")
-        cart_rate = best_rate(fn, 20, repeats, target)
-        env.close()
-        fn, env = vector_stepper("SeatEnv/SeatTest-v0", n, seat_action, vectorization_mode="vector_entry_point")
-        rate = best_rate(fn, 50, repeats, target)
-        env.close()
-        results.append((f"make_vec(SeatTest, {n})", n, rate,
-                        f"make_vec(CartPole, {n}, vector_entry_point)", cart_rate, ""))
+    cart_rates: dict[int, float] = {}  # one CartPole anchor per N, for every row of that N
+    vector_rows = (("TruckSeat", "SeatEnv/TruckSeat-v1", VECTOR_NS, {}),
+                   ("SeatTest", "SeatEnv/SeatTest-v0", RIG_VECTOR_NS, {"vectorization_mode": "vector_entry_point"}))
+    for name, env_id, ns, kw in vector_rows:
+        for n in ns:
+            if n not in cart_rates:
+                fn, env = vector_stepper("CartPole-v1", n, cart_action, vectorization_mode="vector_entry_point")
+                cart_rates[n] = best_rate(fn, 20, repeats, target)
+                env.close()
+            fn, env = vector_stepper(env_id, n, seat_action, **kw)
+            rate = best_rate(fn, 5 if n == 4096 else 50, repeats, target)
+            env.close()
+            results.append((f"make_vec({name}, {n})", n, rate,
+                            f"make_vec(CartPole, {n}, vector_entry_point)", cart_rates[n], ""))
 
     print("Anchors (Gymnasium CartPole-v1, same run):")
     print(f"  {'anchor':<44} {'N':>5} {'µs/call':>10} {'env-steps/s':>13}")
