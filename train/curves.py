@@ -54,7 +54,7 @@ def validation_curve(run_dir: str | Path, task: str, episodes: int = CURVE_EPISO
     from .atomic import atomic_write_text
     from .loading import load_sb3, read_sidecar
     from .sweep import cell_means_of
-    from .training import checkpoints
+    from .training import checkpoint_normalizer_path, checkpoints
 
     run = Path(run_dir)
     meta = read_sidecar(run / "best_model.zip")  # best_model.json, else (a run still training) config.yaml
@@ -84,7 +84,7 @@ def validation_curve(run_dir: str | Path, task: str, episodes: int = CURVE_EPISO
     for path, steps in chosen:
         if str(steps) in points:
             continue
-        norm = path.with_name(f"model_vecnormalize_{steps}_steps.npz")
+        norm = checkpoint_normalizer_path(path, steps)
         policy = load_sb3(path, meta=meta, vecnormalize=norm if norm.is_file() else None, name=f"{run.name}@{steps}")
         recs = protocol.evaluate_task(name, policy, "validation", episodes=int(episodes), env_kwargs=kw)
         sc = protocol.score_cells(name, recs, ref, none)

@@ -70,7 +70,7 @@ from .loading import load_obs_normalizer, normalizer_path, policy_meta, restore_
 from .overrides import apply_overrides, parse_overrides
 
 __all__ = ["train", "main", "DEFAULTS", "load_config", "merge_config", "apply_overrides", "parse_overrides",
-           "default_config_path", "build_vec_env", "latest_checkpoint", "checkpoints", "baseline_reference",
+           "default_config_path", "build_vec_env", "latest_checkpoint", "checkpoints", "checkpoint_normalizer_path", "baseline_reference",
            "TRAIN_SEED_STRIDE", "EVAL_SEED_MIN", "EVAL_SEED_MAX", "WALL_TIME_LEDGER", "ADDED_KEYS",
            "source_revision", "ALGOS", "ALGO_SOURCES", "ON_POLICY", "JAX_ALGOS", "MissingExtraError",
            "gradient_steps", "learning_curve", "run_decisions"]
@@ -379,6 +379,11 @@ def _replay_buffer_path(checkpoint: Path, steps: int) -> Path:
     return checkpoint.with_name(f"model_replay_buffer_{steps}_steps.pkl")
 
 
+def checkpoint_normalizer_path(checkpoint: Path, steps: int) -> Path:
+    """The observation normaliser's statistics saved beside ``checkpoints/model_<steps>_steps.zip``."""
+    return checkpoint.with_name(f"model_vecnormalize_{steps}_steps.npz")
+
+
 #: ``{steps: seconds}``: a run's training wall time up to each of its checkpoints, summed over
 #: the attempts that produced it (an interrupted run resumes from a checkpoint, so the work after
 #: that checkpoint is done again and counted once).
@@ -432,7 +437,7 @@ def _save_checkpoint(model: Any, out: Path, save_replay_buffer: bool, clock: _Tr
     zip_path = d / f"model_{n}_steps.zip"
     vn = model.get_vec_normalize_env()
     if vn is not None:
-        save_obs_normalizer(vn, d / f"model_vecnormalize_{n}_steps.npz")
+        save_obs_normalizer(vn, checkpoint_normalizer_path(zip_path, n))
     if save_replay_buffer and hasattr(model, "save_replay_buffer"):
         atomic_save(_replay_buffer_path(zip_path, n), model.save_replay_buffer)
     clock.record(n)
@@ -454,7 +459,7 @@ def prune_finished(out_dir: str | Path, keep_checkpoints: bool = True) -> int:
     found = checkpoints(out)
     doomed = [_replay_buffer_path(p, n) for p, n in found]
     if not keep_checkpoints:
-        doomed += [f for p, n in found[1:] for f in (p, p.with_name(f"model_vecnormalize_{n}_steps.npz"))]
+        doomed += [f for p, n in found[1:] for f in (p, checkpoint_normalizer_path(p, n))]
     freed = 0
     for f in doomed:
         if f.is_file():
@@ -666,7 +671,7 @@ def _resume_model(algo: str, cfg: Mapping[str, Any], venv: Any, out: Path, seed:
         try:
             env = venv
             if use_vn:
-                stats = load_obs_normalizer(path.with_name(f"model_vecnormalize_{steps}_steps.npz"))
+                stats = load_obs_normalizer(checkpoint_normalizer_path(path, steps))
                 env = restore_vec_normalize(venv, stats, training=True)
             model = _algo_class(algo).load(str(path), env=env, device="cpu", seed=int(seed))
         except Exception as exc:  # noqa: BLE001 - a torn or missing file of any kind: try the previous one
