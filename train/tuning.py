@@ -258,9 +258,10 @@ def search_objective(result: Mapping[str, Any]) -> float:
 
 def ranked_alike(entry: Mapping[str, Any]) -> bool:
     """Whether ``entry`` (a ``tuned.json`` entry) was searched and chosen as :data:`TUNING_RANKING`
-    ranks: it says so, or, searched on the score alone before, none of its failed trials and
-    defaults scored at or above a finished one (TPE then saw the same order of trials, so drew
-    the same, and the choice is the same)."""
+    ranks: it says so, or, searched on the score alone before, every trial and its defaults
+    finished, or some finished and every failed one scored below every finished one (TPE then
+    saw the same order of trials, so drew the same, and the choice is the same). An entry of
+    failures alone is searched again: the old search told them apart by score, the new one does not."""
     if entry.get("ranking") == TUNING_RANKING:
         return True
     if "ranking" in entry:
