@@ -130,6 +130,8 @@ def run_episodes(policy: Any, env_kwargs: dict[str, Any], seeds: Sequence[int],
     observation layout it reads (:func:`observation_layout`), all in one
     ``SeatTestVectorEnv`` (env ``i`` steps as the single rig with ``seeds[i]``): per seed its
     episode metrics and, with ``keep_records``, the platform and cushion acceleration records (m/s²)."""
+    from seat_env.envs import unbatch_info
+
     n = len(seeds)
     venv, pol = _rig_with_policy(policy, env_kwargs, num_envs=n)
     rigs = venv.unwrapped._rigs
@@ -143,7 +145,7 @@ def run_episodes(policy: Any, env_kwargs: dict[str, Any], seeds: Sequence[int],
         ended = (terminated | truncated) & pending
         pending &= ~ended
         for i in np.flatnonzero(ended):
-            res = {"metrics": {k: float(v[i]) for k, v in info["episode_metrics"].items() if not k.startswith("_")},
+            res = {"metrics": {k: float(v) for k, v in unbatch_info(info["episode_metrics"], i).items()},
                    "terminated": bool(terminated[i]), "seed": int(seeds[i])}
             if keep_records:  # this step's records: the vector env resets env i at the next step
                 res["platform_accel"] = rigs.platform_accel[i].copy()
