@@ -154,7 +154,7 @@ class SeatVectorEnv(IndependentCopy, VectorEnv):
         if options:
             raise ValueError(f"reset options are not supported, got {sorted(options)}")
         if seed is not None:
-            seeds = self._seeds(seed)
+            seeds = reset_seeds(seed, self.num_envs)
             for i, s in enumerate(seeds):
                 self.sim.seed_env(i, s)
             self._seeded = True
@@ -169,9 +169,6 @@ class SeatVectorEnv(IndependentCopy, VectorEnv):
         info: dict[str, Any] = {}
         self._add_reset_info(info, np.arange(self.num_envs))
         return obs, info
-
-    def _seeds(self, seed: Any) -> list[int]:
-        return reset_seeds(seed, self.num_envs)
 
     def _add_reset_info(self, info: dict[str, Any], idx: np.ndarray) -> None:
         """The single env's reset info of envs ``idx``, in the vector layout, into ``info``."""
