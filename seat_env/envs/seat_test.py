@@ -48,7 +48,7 @@ from ..params import ModelParams, RigParams
 from ..road.shaker import INPUT_CLASSES, TAPER_S, input_class, platform_acceleration
 from .core import NONPHYSICAL_DISPLACEMENT, OBS_BOUND, TERMINATION_PENALTY
 from .schema import OBSERVATIONS, scale_of
-from .vector import _mask, _vector_info, reset_seeds
+from .vector import _mask, _vector_info, fresh_seeds, reset_seeds
 
 __all__ = ["SeatTestEnv", "SeatTestVectorEnv", "RIG_ID", "RIG_LOADS", "BODY_LOADS", "LOADS", "SWEEP", "RIG_DT", "DEFAULT_DURATION",
            "SWEEP_BAND_HZ", "SWEEP_DISPLACEMENT", "SWEEP_MAX_ACCEL", "damping_sweep", "RIG_INFO_KEYS",
@@ -516,7 +516,7 @@ class SeatTestVectorEnv(IndependentCopy, VectorEnv):
             # env i's generator is a single env's after reset(seed=seeds[i]): its later records alike
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
         elif self._rngs is None:
-            seeds = [int(c.generate_state(1)[0]) for c in np.random.SeedSequence().spawn(n)]
+            seeds = fresh_seeds(n)
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
         else:  # as a single env's reset() after its seeded one: the next seed from its generator
             seeds = [int(g.integers(2**63 - 1)) for g in self._rngs]

@@ -15,7 +15,7 @@ from ._shell import R_REWARD, R_TERM, R_TRUNC
 from .core import OBS_BOUND, SeatSimulation
 from .schema import BOOL_KEYS, INFO_KEYS, STEP_KEYS, info_dict_builder
 
-__all__ = ["SeatVectorEnv", "unbatch_info", "reset_seeds"]
+__all__ = ["SeatVectorEnv", "unbatch_info", "reset_seeds", "fresh_seeds"]
 
 #: A step's info dict in the vector layout, from the step's info array (code generated from the
 #: schema).
@@ -59,6 +59,12 @@ def _vector_info(values: Sequence[Any], idx: np.ndarray, n: int) -> Any:
         return arr
     arr[idx] = first if shared else values
     return arr
+
+
+def fresh_seeds(num_envs: int) -> list[int]:
+    """Per-env seeds from the OS's entropy, independent streams: a vector env's first
+    ``reset()`` without a seed."""
+    return [int(child.generate_state(1)[0]) for child in np.random.SeedSequence().spawn(num_envs)]
 
 
 def reset_seeds(seed: Any, num_envs: int) -> list[int]:
@@ -159,9 +165,8 @@ class SeatVectorEnv(IndependentCopy, VectorEnv):
                 self.sim.seed_env(i, s)
             self._seeded = True
         elif not self._seeded:
-            root = np.random.SeedSequence()
-            for i, child in enumerate(root.spawn(self.num_envs)):
-                self.sim.seed_env(i, int(child.generate_state(1)[0]))
+            for i, s in enumerate(fresh_seeds(self.num_envs)):
+                self.sim.seed_env(i, s)
             self._seeded = True
         self.sim.reset_envs(np.arange(self.num_envs))
         self._autoreset[:] = False
