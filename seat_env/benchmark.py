@@ -142,8 +142,10 @@ SPLITS = ("validation", "test")
 #: Every split a cell may belong to: the quick look (``seat-env compare``) and the held-out splits.
 ALL_SPLITS = ("quick",) + SPLITS
 SEED_BASE: dict[str, int] = {split: SEED_RANGES[split].start for split in ALL_SPLITS}
-#: Training seeds of every (algorithm, task).
-TRAINING_SEEDS = (0, 1, 2, 3, 4)
+#: Training seeds of every (algorithm, task) in a published comparison (the standard sweep): the
+#: protocol's minimum of ten, so that the IQM's stratified-bootstrap intervals (rliable) rest on
+#: more than a handful of runs; quick looks (the short tier) may use fewer.
+TRAINING_SEEDS = tuple(range(10))
 #: Training budgets by tier, per protocol version. Version 2: simulated seconds of experience
 #: summed over the training envs, the same for every method whatever its control rate and number of
 #: envs (:func:`budget_decisions` turns them into a run's decisions). The standard tier gives every

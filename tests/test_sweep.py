@@ -237,6 +237,15 @@ def test_shipped_sweep_files_plan(name):
     assert len(trials) == SHIPPED_SWEEPS[name]
 
 
+def test_the_standard_sweep_trains_every_protocol_seed_on_every_official_task():
+    from seat_env import benchmark
+
+    spec = sweep.load_sweep(ROOT / "train" / "sweeps" / "standard.yaml")
+    assert spec["tier"] == "standard" and spec["split"] == "test"
+    assert tuple(spec["seeds"]) == benchmark.TRAINING_SEEDS and len(spec["seeds"]) >= 10
+    assert sorted(spec["tasks"]) == sorted(benchmark.OFFICIAL_TASKS)
+
+
 def test_tasks_option_refuses_a_task_the_file_lacks(tmp_path, capsys):
     assert main(["sweep", str(SMOKE), "--out", str(tmp_path / "o"), "--tasks", "PaperSeatX"]) == 2
     err = capsys.readouterr().err
