@@ -195,6 +195,37 @@ def test_a_choice_at_an_edge_of_its_range_is_named():
     assert tuning.at_edge("smc_qft", "alpha_fraction", 0.0201) == "low"
 
 
+@pytest.mark.parametrize("task", ["PaperSeat", "TruckSeat"])
+def test_smc_sat_reaching_gain_above_the_actuators_authority_acts_only_through_its_ratio_to_the_layer(task):
+    """The plant edge of ``smc_sat``'s η (PLANT_EDGES): at PaperSeat's choice (η 171 m/s², above
+    the actuator's authority), halving η and the boundary layer together leaves an episode's
+    metrics as they were, so the range's top does not cut the search short."""
+    import gymnasium as gym
+    import numpy as np
+
+    import baselines
+    import seat_env  # noqa: F401  (registers the tasks)
+
+    def episode(eta, phi):
+        env = gym.make(f"SeatEnv/{task}-v2", episode_duration=3.0)
+        policy = baselines.make("smc_sat", env, lam=60.2, eta=eta, boundary_layer=phi)
+        obs, info = env.reset(seed=3)
+        policy.reset(info["nominal_params"], 1)
+        done = False
+        while not done:
+            action, _ = policy.predict(obs[None], deterministic=True)
+            obs, _, term, trunc, info = env.step(np.asarray(action, dtype=np.float32).reshape(1))
+            done = term or trunc
+        return info["episode_metrics"]
+
+    assert tuning.SEARCH_SPACES["smc_sat"]["eta"][1] > 69.0 and tuning.at_edge("smc_sat", "eta", 171.0) is None
+    chosen, halved = episode(170.9, 0.2471), episode(170.9 / 2, 0.2471 / 2)
+    for metric in ("awk_rms", "peak_force", "chattering_energy", "tracking_rms"):
+        assert halved[metric] == pytest.approx(chosen[metric], rel=1e-2), metric
+    below = episode(170.9 / 10, 0.2471)  # below the authority, η matters by itself
+    assert any(abs(below[m] / chosen[m] - 1) > 1e-2 for m in ("awk_rms", "peak_force", "chattering_energy"))
+
+
 def _shipped_choices():
     import baselines
 

@@ -54,12 +54,16 @@ SEARCH_SPACES: dict[str, dict[str, tuple[float, float]]] = {
     "skyhook": {"natural_frequency_hz": (0.5, PRESSURE_BANDWIDTH / (2 * math.pi)), "damping_ratio": (0.2, 12.0)},
 }
 #: Ends a search may sit on, set by the plant rather than by the range: α's fraction of its
-#: stability limit stops short of 1 by design, and neither a sliding surface (λ, 1/s) nor a
+#: stability limit stops short of 1 by design; neither a sliding surface (λ, 1/s) nor a
 #: skyhook-PD loop can close faster than the nominal force loop it commands (ω_p =
 #: ``seat_env.wrappers.PRESSURE_BANDWIDTH`` = 300 rad/s, 47.7 Hz): a cascade's outer loop is
-#: slower than its inner one.
+#: slower than its inner one; and ``smc_sat``'s reaching gain η tops its range (200 m/s²) above
+#: the actuator's authority at the lightest seat (the truck's A·P_s / m_min = 3.46 kN / 50 kg =
+#: 69 m/s², PaperSeat's 3 kN / 50 kg = 60 m/s²), where the command saturates outside the boundary
+#: layer, so η acts only through η/φ, which the layer's range reaches at a smaller η (halving
+#: both leaves the episodes' metrics as they were: tests/test_tuning.py).
 PLANT_EDGES = {("smc_qft", "alpha_fraction"): "high", ("smc_qft", "lam"): "high", ("smc_sat", "lam"): "high",
-                   ("skyhook", "natural_frequency_hz"): "high"}
+               ("smc_sat", "eta"): "high", ("skyhook", "natural_frequency_hz"): "high"}
 #: A chosen value within this fraction of its log-uniform range from an edge is at the edge.
 EDGE_FRACTION = 0.05
 #: The learners' spaces: dotted training-config keys (``docs/training.md``) -> a log-uniform
