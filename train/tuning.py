@@ -46,13 +46,13 @@ __all__ = ["SEARCH_SPACES", "PLANT_EDGES", "EDGE_FRACTION", "at_edge", "LEARNER_
 #: limit). Where a search chose a value at the edge of its range (:func:`at_edge`), the range was
 #: widened and the method searched again: λ (both SMC laws) and skyhook's frequency up to the
 #: bandwidth of the force loop they command, α's fraction from 0.8 to 0.95, η from 0.5 to
-#: 2 m/s² (``smc_sat``: 200 m/s², its boundary layer divides it), skyhook's ζ from 3 to 12,
-#: then its frequency from 0.5 down to 0.1 Hz and ζ to 60, for the same sky damping 2ζω there
-#: (docs/protocol.md).
+#: 2 m/s² (``smc_sat``: 200 m/s², its boundary layer divides it), skyhook's ζ from 3 to 12
+#: (docs/protocol.md). Skyhook's frequency stays from 0.5 Hz, though TruckSeatRoad's choice sits
+#: there: widened to 0.1 Hz (ζ to 60), its 24 trials scored lower on every truck task.
 SEARCH_SPACES: dict[str, dict[str, tuple[float, float]]] = {
     "smc_qft": {"lam": (5.0, PRESSURE_BANDWIDTH), "eta": (0.02, 2.0), "alpha_fraction": (0.02, 0.95)},
     "smc_sat": {"lam": (5.0, PRESSURE_BANDWIDTH), "eta": (0.02, 200.0), "boundary_layer": (0.01, 1.0)},
-    "skyhook": {"natural_frequency_hz": (0.1, PRESSURE_BANDWIDTH / (2 * math.pi)), "damping_ratio": (0.2, 60.0)},
+    "skyhook": {"natural_frequency_hz": (0.5, PRESSURE_BANDWIDTH / (2 * math.pi)), "damping_ratio": (0.2, 12.0)},
 }
 #: Ends a search may sit on, set by the plant rather than by the range: α's fraction of its
 #: stability limit stops short of 1 by design; neither a sliding surface (λ, 1/s) nor a
