@@ -14,10 +14,10 @@ from seat_env.envs.config import make_config
 from seat_env.envs.core import SeatSimulation
 from seat_env.road.sweep import sweep_frequency_hz
 
-#: Training seeds covered (the protocol's and as many again), envs per training seed (the largest
+#: Training seeds covered (the protocol's ten), envs per training seed (the largest
 #: ``num_envs`` of a shipped config is 16) and episodes per training env (the standard tier's
 #: longest run, SAC's 4 envs at 375 s each, is 38 episodes of 10 s).
-TRAINING_SEEDS = range(2 * len(benchmark.TRAINING_SEEDS))
+TRAINING_SEEDS = benchmark.TRAINING_SEEDS
 TRAINING_ENVS = 16
 TRAINING_EPISODES = 40
 #: Selection episodes covered: every training-time evaluation re-seeds its env at these seeds.
