@@ -43,7 +43,7 @@ from ..dynamics.rig import (N_RIG_OUT, N_RIG_STATE, RIG_OUTPUT_NAMES, RIG_STATE_
                             pack_rig, platform_knots)
 from ..metrics._kernels import sos_filter_into
 from ..metrics import end_stop_hits, seat_weighted_rms
-from ..metrics.weighting import CausalWeighting, frequency_weighted
+from ..metrics.weighting import CausalWeighting
 from ..params import ModelParams, RigParams
 from ..road.shaker import INPUT_CLASSES, TAPER_S, input_class, platform_acceleration
 from .core import NONPHYSICAL_DISPLACEMENT, OBS_BOUND, TERMINATION_PENALTY
