@@ -51,3 +51,31 @@ def test_a_folder_that_is_not_a_run_or_a_bad_stride_is_refused(run, tmp_path):
     with pytest.raises(ValueError, match="every must be an int >= 1"):
         curves.validation_curve(run, "PaperSeat", every=0)
     assert curves.main([str(tmp_path), "--task", "PaperSeat"]) == 2
+
+
+def test_runs_that_need_the_anchors_together_evaluate_them_once(tmp_path, monkeypatch):
+    """Two trials of a task that end together: the second waits for the first's anchors rather than
+    evaluate them again, and a third task's anchors written meanwhile are kept beside them."""
+    import threading
+    import time
+
+    calls = []
+
+    def slow_anchor_cells(task, split, env_kwargs, episodes):
+        calls.append(task)
+        time.sleep(0.3)  # long enough for the others to arrive while it evaluates
+        return {"reference": {"null": {"task": task}}, "no_control": {"null": {}}}
+
+    monkeypatch.setattr(protocol, "anchor_cells", slow_anchor_cells)
+    got = []
+    threads = [threading.Thread(target=lambda t=t: got.append(curves.curve_anchors(tmp_path, t, episodes=2)))
+               for t in ("PaperSeat", "PaperSeat", "TruckSeat", "PaperSeat")]
+    for th in threads:
+        th.start()
+        time.sleep(0.02)
+    for th in threads:
+        th.join()
+    assert sorted(calls) == ["PaperSeat", "TruckSeat"]
+    assert sorted(g["reference"]["null"]["task"] for g in got) == ["PaperSeat"] * 3 + ["TruckSeat"]
+    stored = json.loads((tmp_path / "curve_anchors.json").read_text())
+    assert sorted(stored) == ["PaperSeat/validation/x2", "TruckSeat/validation/x2"]

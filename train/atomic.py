@@ -1,4 +1,5 @@
-"""Files that are either the old version or the complete new one, never a torn write.
+"""Files that are either the old version or the complete new one, never a torn write; and a
+lock for a file that several processes update (read, compute, replace).
 
 Every write goes to a temporary file in the destination's folder (same file system), is
 flushed and ``fsync``-ed, and is moved over the destination with ``os.replace`` (atomic on
@@ -7,13 +8,14 @@ POSIX and Windows); the folder is ``fsync``-ed after the rename where the platfo
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_save"]
+__all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_save", "locked"]
 
 # mkstemp creates files 0600; the written file gets the mode an ordinary open() would give it
 _UMASK = os.umask(0)
@@ -64,3 +66,20 @@ def atomic_save(path: str | os.PathLike, save: Callable[[io.BytesIO], Any]) -> N
     buf = io.BytesIO()
     save(buf)
     atomic_write_bytes(path, buf.getvalue())
+
+
+@contextlib.contextmanager
+def locked(path: str | os.PathLike) -> Iterator[None]:
+    """Hold an exclusive ``fcntl.flock`` on ``path`` (created if missing) for the block, waiting
+    while another process (or thread) holds it: what one holder reads and writes under it, no other
+    reads half-done or overwrites. The OS releases it when its holder dies, however it ends."""
+    import fcntl
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a", encoding="utf-8") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)

@@ -102,19 +102,20 @@ def validation_curve(run_dir: str | Path, task: str, episodes: int = CURVE_EPISO
 def curve_anchors(out: str | Path, task: str, episodes: int = CURVE_EPISODES,
                   env_kwargs: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The anchors of :func:`validation_curve` on ``task``'s validation cells, kept in
-    ``OUT/curve_anchors.json`` for every run of a sweep (evaluated by the first that needs them)."""
-    from .atomic import atomic_write_text
+    ``OUT/curve_anchors.json`` for every run of a sweep: evaluated by the first that needs them,
+    while the others wait for them (``OUT/.curve_anchors.lock``) rather than evaluate them again."""
+    from .atomic import atomic_write_text, locked
     from .evaluate import to_jsonable
 
     path = Path(out) / "curve_anchors.json"
     kw = dict(env_kwargs or {})
     key = _curve_key(task, episodes, kw)
-    have = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
-    if key not in have:
-        cells = protocol.anchor_cells(protocol.task_name(task), "validation", kw, episodes=int(episodes))
-        have[key] = json.loads(json.dumps(to_jsonable(cells)))  # as read back: cell keys as strings
-        now = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}  # another run's, meanwhile
-        atomic_write_text(path, json.dumps({**now, **have}))
+    with locked(Path(out) / ".curve_anchors.lock"):
+        have = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
+        if key not in have:
+            cells = protocol.anchor_cells(protocol.task_name(task), "validation", kw, episodes=int(episodes))
+            have[key] = json.loads(json.dumps(to_jsonable(cells)))  # as read back: cell keys as strings
+            atomic_write_text(path, json.dumps(have))
     return have[key]
 
 

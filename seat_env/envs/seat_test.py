@@ -42,7 +42,7 @@ from .._views import IndependentCopy, ViewOwner
 from ..dynamics.rig import (N_RIG_OUT, N_RIG_STATE, RIG_OUTPUT_NAMES, RIG_STATE_NAMES, RIG_SUBSTEPS, _rig_step,
                             pack_rig, platform_knots)
 from ..metrics._kernels import sos_filter_into
-from ..metrics import end_stop_hits, seat_weighted_rms
+from ..metrics import end_stop_hits, seat_value_parts
 from ..metrics.weighting import CausalWeighting
 from ..params import ModelParams, RigParams
 from ..road.shaker import INPUT_CLASSES, TAPER_S, input_class, platform_acceleration
@@ -342,11 +342,7 @@ class _Rigs(ViewOwner):
         """SEAT and its parts over rig ``j``'s record so far (module docstring)."""
         k = int(self.k[j]) + 1
         p, c = self.platform_accel[j, :k], self.cushion[j, :k]
-        fs = 1.0 / self.dt
-        awk_p, awk_s = seat_weighted_rms(p, c, fs)
-        if not awk_p > 0:
-            raise ValueError("platform_accel: the platform did not move (a_wP = 0)")
-        return {"seat_value": awk_s / awk_p, "awk_platform": awk_p, "awk_seat": awk_s,
+        return {**seat_value_parts(p, c, 1.0 / self.dt),
                 "max_stroke": float(np.max(np.abs(self.strokes[j, :k]))),
                 "end_stop_hits": float(end_stop_hits(self.strokes[j, :k], self.stroke_limit))}
 

@@ -48,7 +48,7 @@ from .core import (
     vdv,
     window_mask,
 )
-from .seat_test import iso5982_seat_to_head, seat_value, seat_value_spectral, seat_weighted_rms
+from .seat_test import iso5982_seat_to_head, seat_value, seat_value_parts, seat_value_spectral
 from .transmissibility import binned_transmissibility
 from .units import METRIC_DESCRIPTIONS, METRIC_UNITS
 from .weighting import (
@@ -64,7 +64,7 @@ from .weighting import (
 __all__ = [
     # the seat test (ISO 10326-1, ISO 5982)
     "seat_value",
-    "seat_weighted_rms",
+    "seat_value_parts",
     "seat_value_spectral",
     "iso5982_seat_to_head",
     # weightings

@@ -31,7 +31,7 @@ import numpy as np
 
 from .weighting import frequency_weighted, weighting_magnitude
 
-__all__ = ["seat_value", "seat_weighted_rms", "seat_value_spectral", "ISO5982_K", "ISO5982_A", "ISO5982_B", "ISO5982_C", "ISO5982_D",
+__all__ = ["seat_value", "seat_value_parts", "seat_value_spectral", "ISO5982_K", "ISO5982_A", "ISO5982_B", "ISO5982_C", "ISO5982_D",
            "ISO5982_RANGE_HZ", "ISO5982_MASS_RANGE_KG", "iso5982_seat_to_head"]
 
 ISO5982_K = 275.0
@@ -63,24 +63,26 @@ def _weighted_rms(accel: np.ndarray, fs: float, t_start: float) -> float:
     return math.sqrt(float(np.mean(aw[k:] ** 2)))
 
 
-def seat_weighted_rms(platform_accel, cushion_accel, fs: float, t_start: float = 0.0) -> tuple[float, float]:
-    """``(a_wP, a_wS)``: the ``Wk``-weighted r.m.s. (ISO 2631-1; zero-phase) of the platform and
-    the cushion acceleration records (m/s², sampled at ``fs`` Hz) from ``t_start`` s on, in m/s²."""
+def seat_value_parts(platform_accel, cushion_accel, fs: float, t_start: float = 0.0) -> dict[str, float]:
+    """SEAT of a test run and its parts: ``awk_platform`` (a_wP) and ``awk_seat`` (a_wS), the
+    ``Wk``-weighted r.m.s. (ISO 2631-1; zero-phase) of the platform and the cushion acceleration
+    records (m/s², sampled at ``fs`` Hz) from ``t_start`` s on, in m/s², and ``seat_value`` =
+    a_wS / a_wP. A platform that did not move has no SEAT (``ValueError``)."""
     p = np.asarray(platform_accel, dtype=float)
     c = np.asarray(cushion_accel, dtype=float)
     if p.shape != c.shape or p.ndim != 1 or p.size < 2:
         raise ValueError(f"platform_accel and cushion_accel must be 1-D records of one length, got {p.shape} and {c.shape}")
-    return _weighted_rms(p, fs, t_start), _weighted_rms(c, fs, t_start)
+    a_p, a_s = _weighted_rms(p, fs, t_start), _weighted_rms(c, fs, t_start)
+    if not a_p > 0:
+        raise ValueError("platform_accel: the platform did not move (a_wP = 0)")
+    return {"seat_value": a_s / a_p, "awk_platform": a_p, "awk_seat": a_s}
 
 
 def seat_value(platform_accel, cushion_accel, fs: float, t_start: float = 0.0) -> float:
     """SEAT of a test run: ``a_wS / a_wP`` of the cushion and the platform acceleration records
     (m/s², sampled at ``fs`` Hz), ``Wk``-weighted (ISO 2631-1; zero-phase), from ``t_start`` s on
-    (:func:`seat_weighted_rms`)."""
-    a_p, a_s = seat_weighted_rms(platform_accel, cushion_accel, fs, t_start)
-    if not a_p > 0:
-        raise ValueError("platform_accel: the platform did not move (a_wP = 0)")
-    return a_s / a_p
+    (:func:`seat_value_parts`)."""
+    return seat_value_parts(platform_accel, cushion_accel, fs, t_start)["seat_value"]
 
 
 def seat_value_spectral(platform_psd, transmissibility, f) -> float:
