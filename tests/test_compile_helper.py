@@ -76,6 +76,8 @@ def test_the_user_process_loads_the_shell_the_helper_compiled_and_steps_the_same
     assert with_helper["trace"] == alone["trace"]  # bit for bit
 
 
+# slow: a cold compile; the seat-only model's helper is also checked by the two-model test below
+@pytest.mark.slow
 @needs_two_cpus
 def test_the_seat_only_model_has_its_helper_too(tmp_path):
     run = _cold_run("SeatEnv/PaperSeat-v2", tmp_path)
@@ -235,6 +237,8 @@ def _count_run(cache_dir, **plan):
     return json.loads(out.strip().splitlines()[-1])
 
 
+# slow: a cold compile; one helper for many envs is also checked by the two-model test below
+@pytest.mark.slow
 @needs_two_cpus
 def test_sixteen_envs_in_one_process_start_one_helper(tmp_path):
     """RL Zoo's PPO layout: 16 gym.make envs in SB3's DummyVecEnv, made before any steps."""

@@ -245,9 +245,15 @@ def test_cli_example_cache_reuses_and_refreshes(tmp_path, monkeypatch):
     import baselines.qft.example as example
 
     monkeypatch.setenv("SEAT_ENV_CACHE_DIR", str(tmp_path))
-    calls = []
+    calls, computed = [], []
     real = example.run_example
-    monkeypatch.setattr(example, "run_example", lambda **kw: calls.append(kw) or real(**kw))
+
+    def counted(**kw):  # computed once for real: what is checked is when the CLI recomputes, not the design
+        calls.append(kw)
+        computed[:] = computed or [real(**kw)]
+        return computed[0]
+
+    monkeypatch.setattr(example, "run_example", counted)
 
     def run(*extra):
         buf = io.StringIO()
