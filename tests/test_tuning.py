@@ -172,6 +172,9 @@ def test_a_learner_tuning_trains_each_trial_and_a_sweep_entry_takes_its_choice(t
                               progress=False, train_set=small, budget_seconds=1.0)
     assert len(best["rows"]) == 2 and set(best["config"] or best["search_best"]["config"]) == set(space)
     assert len(list((tmp_path / "trials" / "PaperSeat" / "ppo").glob("*/best_model.zip"))) == 3  # + the default
+    for cand in (*best["rows"], best["default"]):  # what each trial cost: 1 s at 1 kHz, 4 PPO updates of 1 epoch
+        assert cand["decisions"] == 1000 and cand["simulated_seconds"] == pytest.approx(1.0, rel=1e-12)
+        assert cand["gradient_steps"] == 4 and cand["wall_time_s"] > 0
     text = (f"tasks: [PaperSeat]\nseeds: [0]\ntier: smoke\nalgorithms:\n"
             f"  - {{name: ppo, tuned: {tmp_path / tuning.TUNED}}}\n")
     (tmp_path / "s.yaml").write_text(text)

@@ -452,7 +452,7 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
     if trial["kind"] == "reference":
         policy, algo = trial["algorithm"], None
     else:
-        from .training import learning_curve, prune_finished, train
+        from .training import RUN_EXPERIENCE, learning_curve, prune_finished, run_record, train
 
         run_dir = trial_dir(out_dir, trial["trial"])
         best = train(trial["sb3_algo"], env_id, trial["base_config"], seed=int(trial["seed"]),
@@ -460,13 +460,12 @@ def run_trial(trial: Mapping[str, Any], out_dir: str, reference: Mapping[str, An
                      progress=False, verbose=0)
         policy, algo = f"sb3:{best}", trial["sb3_algo"].upper()
         # a resumed trial's training before this attempt (up to the checkpoint it resumed from)
-        meta = json.loads(best.with_suffix(".json").read_text())
+        meta = run_record(best)
         if meta.get("wall_time_s") is None:
             earlier = None
         else:
             earlier = float(meta["wall_time_s"]) - float(meta["wall_time_s_last_run"])
-        experience = {"simulated_seconds": float(meta["simulated_seconds"]), "decisions": int(meta["decisions"]),
-                      "gradient_steps": int(meta["gradient_steps"]), "learning_curve": learning_curve(run_dir),
+        experience = {**{k: meta[k] for k in RUN_EXPERIENCE}, "learning_curve": learning_curve(run_dir),
                       "validation_curve": None}
         if curve_points:
             from .curves import curve_anchors, every_for, validation_curve

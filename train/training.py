@@ -73,7 +73,7 @@ __all__ = ["train", "main", "DEFAULTS", "load_config", "merge_config", "apply_ov
            "default_config_path", "build_vec_env", "latest_checkpoint", "checkpoints", "checkpoint_normalizer_path", "baseline_reference",
            "TRAIN_SEED_STRIDE", "EVAL_SEED_MIN", "EVAL_SEED_MAX", "WALL_TIME_LEDGER", "ADDED_KEYS",
            "source_revision", "ALGOS", "ALGO_SOURCES", "ON_POLICY", "JAX_ALGOS", "MissingExtraError",
-           "gradient_steps", "learning_curve", "run_decisions"]
+           "gradient_steps", "learning_curve", "run_decisions", "RUN_EXPERIENCE", "run_record"]
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 #: Training env ``i`` of seed ``s`` starts from ``TRAIN_SEED_STRIDE·s + i`` (the benchmark's seed table).
@@ -707,6 +707,17 @@ def gradient_steps(model: Any) -> int:
         batch = int(model.batch_size or rollout)
         n *= -(-rollout // batch)
     return n
+
+
+#: A finished run's experience, as its sidecar (``best_model.json``) records it: simulated
+#: seconds summed over the envs, decisions, gradient steps.
+RUN_EXPERIENCE = ("simulated_seconds", "decisions", "gradient_steps")
+
+
+def run_record(best: str | Path) -> dict[str, Any]:
+    """The sidecar of the run whose best model is ``best`` (:func:`_finish_run`): how to rebuild its
+    policy, its experience (:data:`RUN_EXPERIENCE`) and its training wall time (``wall_time_s``)."""
+    return json.loads(Path(best).with_suffix(".json").read_text(encoding="utf-8"))
 
 
 def learning_curve(out_dir: str | Path) -> dict[str, list[float]] | None:

@@ -35,8 +35,9 @@ from seat_env.benchmark import rank_key
 from seat_env.wrappers import PRESSURE_BANDWIDTH
 
 from . import protocol
+from .training import RUN_EXPERIENCE
 
-__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "validation_score",
+__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "validation_score",
            "tune_policy", "ship", "main"]
 
 #: Log-uniform ``(low, high)`` ranges of each method's constructor options: each spans the
@@ -234,13 +235,14 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     """Train learner ``policy`` (a sweep's learning name: ``ppo``, ``sac_residual``, …) with
     ``config`` over its shipped config for :data:`LEARNER_TIER`'s simulated seconds (or
     ``budget_seconds``) at :data:`TUNING_SEED`, in ``OUT/trials/<task>/<policy>/<digest>`` (a rerun
-    resumes it), and score its best model on ``task``'s validation cells against ``anchors``.
-    ``train_set``: fixed overrides under the trial's (smoke runs: short episodes, few envs)."""
+    resumes it), and score its best model on ``task``'s validation cells against ``anchors``: the
+    score's keys and what the trial cost (:data:`TRIAL_COST`). ``train_set``: fixed overrides
+    under the trial's (smoke runs: short episodes, few envs)."""
     from seat_env import benchmark
 
     from .choices import config_hash
     from .sweep import _training_config
-    from .training import prune_finished, train
+    from .training import prune_finished, run_record, train
 
     algo, cfg, overrides = _training_config({"name": policy}, task, {**dict(train_set or {}), **dict(config)})
     run_dir = Path(out) / "trials" / task / policy / config_hash(overrides)
@@ -250,7 +252,7 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     prune_finished(run_dir, keep_checkpoints=False)  # a trial is never trained further
     recs = protocol.evaluate_task(task, f"sb3:{best}", TUNING_SPLIT, algo=algo.upper(), policy_name=str(run_dir),
                                   env_kwargs=env_kwargs)
-    return {**protocol.score_cells(task, recs, *anchors), "simulated_seconds": seconds}
+    return {**protocol.score_cells(task, recs, *anchors), **_cost(run_record(best))}
 
 
 def search_objective(result: Mapping[str, Any]) -> float:
@@ -351,7 +353,7 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
             def trainable(config: dict) -> None:
                 sc = objective(config)
                 tune.report({"objective": search_objective(sc), "score": float(sc["score"]),
-                             "failed": bool(sc["failed"])})
+                             "failed": bool(sc["failed"]), **_cost(sc)})
 
             tuner = tune.Tuner(
                 tune.with_resources(trainable, {"cpu": 1}),
@@ -364,7 +366,7 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
         finally:
             if started:
                 ray.shutdown()
-        rows = sorted(({"config": r.config, "score": r.metrics["score"], "failed": r.metrics["failed"]}
+        rows = sorted(({"config": r.config, "score": r.metrics["score"], "failed": r.metrics["failed"], **_cost(r.metrics)}
                        for r in grid if r.metrics and "score" in r.metrics), key=rank_key, reverse=True)
         if not rows:
             raise RuntimeError(f"{policy} on {name}: no tuning trial reported a score")
@@ -377,7 +379,7 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
         # the method as shipped is a candidate beside the trials: a search that finds nothing
         # better on validation keeps it (every method alike: a reference's defaults, a learner's config)
         sc = objective({})
-        best["default"] = {"score": float(sc["score"]), "failed": bool(sc["failed"])}
+        best["default"] = {"score": float(sc["score"]), "failed": bool(sc["failed"]), **_cost(sc)}
         search = {"config": best["config"], "validation_score": best["validation_score"]}
         if rank_key(best["default"]) >= rank_key(best["rows"][0]):
             best.update(config={}, validation_score=best["default"]["score"], chosen="default", search_best=search)
@@ -389,6 +391,15 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
               f"{best['config'] or 'its defaults'} ({trials} trials; defaults {best['default']['score']:.4g})",
               file=sys.stderr, flush=True)
     return best
+
+
+#: What a learner's trial cost, recorded beside its score: its run's experience and training wall
+#: time (s); a reference's trial trains nothing and records none of it.
+TRIAL_COST = (*RUN_EXPERIENCE, "wall_time_s")
+
+
+def _cost(result: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: result[k] for k in TRIAL_COST if k in result}
 
 
 def _progress(what: str, total: int) -> Any:
