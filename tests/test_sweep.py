@@ -332,7 +332,7 @@ def test_eta_comes_from_each_methods_own_wall_times():
     seconds, untimed = sweep.remaining_seconds(timed, remaining, workers=2)
     assert seconds == pytest.approx((3 * 400.0 + 30.0) / 2)  # the 50k and the variant's runs price nothing here
     assert untimed == 1
-    assert sweep._fmt_remaining(seconds, untimed) == "ETA > 10m15s (+ 1 run whose method has no finished run yet)"
+    assert sweep._fmt_remaining(seconds, untimed) == "ETA > 10m15s (+ 1 run not priced: no finished run of its method, no tuning cost)"
     assert sweep._fmt_remaining(*sweep.remaining_seconds(timed, remaining[:3], workers=1)) == "ETA 20m00s"
 
 
@@ -447,3 +447,39 @@ def test_every_training_algorithm_plans_as_a_sweep_entry(tmp_path):
     for t in trials:  # each at the same simulated seconds, converted with its own config's decimation
         cfg = apply_overrides(merge_config(DEFAULTS, load_config(default_config_path(t["sb3_algo"], "SeatEnv/TruckSeat-v2"))), {})
         assert t["budget"] == round(sweep.benchmark.BUDGETS["smoke"] / (1e-3 * cfg["decimation"]))
+
+
+def test_an_estimate_prices_a_tuned_learner_by_its_tuning_trial_and_runs_nothing(tmp_path, capsys):
+    """Before a sweep has a finished run, a tuned learner's trials are priced by the tuning trial of
+    the chosen configuration, scaled to the sweep's simulated seconds; a finished run of the method
+    in --out then prices the rest, and a method with neither says it is not priced."""
+    chosen = {"algo_kwargs.learning_rate": 1e-4, "decimation": 5}
+    rows = [{"config": {"decimation": 1}, "score": 0.1, "failed": False, "simulated_seconds": 2.0, "wall_time_s": 900.0},
+            {"config": chosen, "score": 0.4, "failed": False, "simulated_seconds": 2.0, "decisions": 400,
+             "gradient_steps": 8, "wall_time_s": 30.0}]
+    entry = {"config": chosen, "validation_score": 0.4, "trials": 2, "space": {}, "rows": rows, "split": "validation",
+             "protocol_version": 2, "default": {"score": 0.3, "failed": False}, "chosen": "search", "search": "tpe"}
+    tuned = tmp_path / "tuned.json"
+    tuned.write_text(json.dumps({"PaperSeat": {"ppo": entry, "sac": {**entry, "rows": rows[:1]}}}))
+    spec = tmp_path / "s.yaml"
+    spec.write_text(f"tasks: [PaperSeat]\nseeds: [0, 1, 2]\ntier: smoke\nalgorithms:\n  - {{name: ppo, tuned: {tuned}}}\n"
+                    f"  - {{name: sac, tuned: {tuned}}}\n  - smc_qft\n")
+    est = sweep.estimate(spec, workers=2)
+    smoke = sweep.benchmark.BUDGETS["smoke"]
+    assert est["methods"]["ppo"] == {"trials": 3, "priced": 3, "seconds": pytest.approx(3 * 30.0 * smoke / 2.0)}
+    # sac's chosen configuration has no recorded cost (tuned before costs were recorded)
+    assert est["methods"]["sac"]["priced"] == 0 and est["methods"]["smc_qft"]["priced"] == 0
+    assert est["untimed"] == 4 and est["seconds"] == pytest.approx(3 * 30.0 * smoke / 2.0 / 2)
+    out = tmp_path / "out"
+    out.mkdir()
+    (trial, *_) = [t for t in sweep.plan_trials(sweep.load_sweep(spec)) if t["algorithm"] == "ppo"]
+    (out / sweep.RESULTS).write_text(json.dumps({"trial": trial["trial"], "status": "ok", "algorithm": "ppo",
+                                                 "variant": "default", "budget": trial["budget"],
+                                                 "wall_time_s": 10.0}) + "\n")
+    est = sweep.estimate(spec, out, workers=1, algorithms=["ppo"])
+    assert est["finished"] == 1 and est["methods"] == {"ppo": {"trials": 2, "priced": 2, "seconds": 20.0}}
+    assert main(["sweep", str(spec), "--estimate", "--num-cpus", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "s.yaml: 7 trials to run" in text and "(+ 4 runs not priced" in text
+    assert not any(tmp_path.glob("*/.sweep.lock")) and sorted(p.name for p in out.iterdir()) == [sweep.RESULTS]
+    assert main(["sweep", str(spec)]) == 2 and "--out DIR is required" in capsys.readouterr().err

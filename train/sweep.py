@@ -79,7 +79,7 @@ from . import choices, protocol
 from .algorithms import ALGOS
 
 __all__ = ["SweepError", "load_sweep", "trial_budget_seconds", "plan_trials", "run_order", "run_sweep", "read_results", "trial_dir",
-           "algorithm_label", "reference_cells", "cell_means_of", "anchors_of", "main", "LEARNED", "KEYS"]
+           "algorithm_label", "reference_cells", "cell_means_of", "anchors_of", "main", "estimate", "trial_seconds", "tuned_seconds", "LEARNED", "KEYS"]
 
 #: Learning algorithms of a sweep file: name -> (``seat-env train`` algorithm, residual on smc_qft):
 #: every algorithm of ``train.algorithms.ALGOS`` from scratch, and SB3's and SBX's SAC as residuals.
@@ -359,7 +359,7 @@ def plan_trials(spec: Mapping[str, Any]) -> list[dict[str, Any]]:
                     trials.append({"trial": _key(label, task, f"s{seed}"),
                                    "algorithm": name, "variant": vname, "task": task, "seed": seed,
                                    "budget": budget, "budget_seconds": seconds, "kind": "learned", "sb3_algo": algo,
-                                   "base_config": cfg, "overrides": overrides,
+                                   "base_config": cfg, "overrides": overrides, "tuned": entry.get("tuned"),
                                    "chosen_on": entry["chosen_on"], "chosen_by": entry["chosen_by"]})
     keys = [t["trial"] for t in trials]
     dup = sorted({k for k in keys if keys.count(k) > 1})
@@ -679,32 +679,104 @@ def _fmt_eta(s: float) -> str:
     return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
 
 
-def remaining_seconds(timed: Sequence[Mapping[str, Any]], remaining: Sequence[Mapping[str, Any]],
-                      workers: int) -> tuple[float, int]:
-    """``(seconds, untimed)``: the wall time the ``remaining`` trials should take on ``workers``
-    workers, each estimated by the mean ``wall_time_s`` of the ``timed`` results of its algorithm
-    (label and variant) and budget whose time is complete (``wall_time_complete``), and how many
-    remaining trials have no such result yet and are left out of the estimate. A sweep's trials differ in cost by 100× (a reference policy against
-    SAC at the standard tier), so an average over all trials would say little."""
+def trial_seconds(timed: Sequence[Mapping[str, Any]], trials: Sequence[Mapping[str, Any]]) -> list[float | None]:
+    """The training wall time each of ``trials`` should take (s): the mean ``wall_time_s`` of the
+    ``timed`` results of its algorithm (label and variant) and budget whose time is complete
+    (``wall_time_complete``), else its tuned configuration's own tuning trial's
+    (:func:`tuned_seconds`), else None (nothing to price it by). A sweep's trials differ in cost by
+    100× (a reference policy against SAC at the standard tier), so an average over all would say little."""
     walls: dict[tuple[str, Any], list[float]] = {}
     for rec in timed:
         if rec.get("wall_time_s") is not None and rec.get("wall_time_complete", True):
             walls.setdefault((algorithm_label(rec), rec.get("budget")), []).append(float(rec["wall_time_s"]))
-    seconds, untimed = 0.0, 0
-    for t in remaining:
+    files: dict[str, Any] = {}  # each tuned file read once
+    out: list[float | None] = []
+    for t in trials:
         w = walls.get((algorithm_label(t), t.get("budget")))
-        if w:
-            seconds += sum(w) / len(w)
-        else:
-            untimed += 1
-    return seconds / max(1, workers), untimed
+        out.append(sum(w) / len(w) if w else tuned_seconds(t, files))
+    return out
+
+
+def remaining_seconds(timed: Sequence[Mapping[str, Any]], remaining: Sequence[Mapping[str, Any]],
+                      workers: int) -> tuple[float, int]:
+    """``(seconds, untimed)``: the wall time the ``remaining`` trials should take on ``workers``
+    workers, each priced by :func:`trial_seconds`, and how many of them nothing prices (left out
+    of the estimate)."""
+    prices = trial_seconds(timed, remaining)
+    return sum(p for p in prices if p is not None) / max(1, workers), sum(p is None for p in prices)
+
+
+def tuned_seconds(trial: Mapping[str, Any], files: dict[str, Any] | None = None) -> float | None:
+    """The training seconds a learned trial of a ``tuned:`` entry should take by the tuning trial
+    of its chosen configuration (``train.tuning`` records each one's ``wall_time_s`` and
+    ``simulated_seconds``), scaled to the trial's ``budget_seconds``: a run's cost grows with its
+    simulated time at a given decision interval. None for a trial not tuned or tuned before costs
+    were recorded. ``files``: the tuned files read so far, by path (read once)."""
+    path = trial.get("tuned")
+    if trial.get("kind") != "learned" or not path or not trial.get("budget_seconds"):
+        return None
+    files = {} if files is None else files
+    if path not in files:
+        files[path] = _tuned_entries(path)
+    entry = files[path].get(trial["task"], {}).get(trial["algorithm"], {})
+    chosen = [entry.get("default", {})] if entry.get("chosen") == "default" else \
+        [r for r in entry.get("rows", ()) if r.get("config") == entry.get("config")]
+    for c in chosen:
+        if c.get("wall_time_s") and c.get("simulated_seconds"):
+            return float(c["wall_time_s"]) * float(trial["budget_seconds"]) / float(c["simulated_seconds"])
+    return None
 
 
 def _fmt_remaining(seconds: float, untimed: int) -> str:
     if not untimed:
         return f"ETA {_fmt_eta(seconds)}"
     runs = "1 run" if untimed == 1 else f"{untimed} runs"
-    return f"ETA > {_fmt_eta(seconds)} (+ {runs} whose method has no finished run yet)"
+    return f"ETA > {_fmt_eta(seconds)} (+ {runs} not priced: no finished run of its method, no tuning cost)"
+
+
+def _selected(spec_path: Path, tasks: Sequence[str] | None,
+              algorithms: Sequence[str] | None) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """The checked sweep file and its trials, only those of ``tasks`` / ``algorithms`` (entry
+    names) where given; a name the file does not hold is a ``SweepError`` naming it."""
+    spec = load_sweep(spec_path)
+    trials = plan_trials(spec)
+    if tasks is not None:
+        unknown = sorted(set(tasks) - set(spec["tasks"]))
+        if unknown:
+            raise SweepError(f"--tasks {unknown}: not tasks of {spec_path.name}; its tasks: {spec['tasks']}")
+        spec = {**spec, "tasks": [t for t in spec["tasks"] if t in tasks]}
+        trials = [t for t in trials if t["task"] in tasks]
+    if algorithms is not None:
+        names = [e["name"] for e in spec["algorithms"]]
+        unknown = sorted(set(algorithms) - set(names))
+        if unknown:
+            raise SweepError(f"--algorithms {unknown}: not algorithms of {spec_path.name}; its algorithms: {names}")
+        trials = [t for t in trials if t["algorithm"] in algorithms]
+    return spec, trials
+
+
+def estimate(spec_path: str | os.PathLike, out: str | os.PathLike | None = None, workers: int = 1,
+             tasks: Sequence[str] | None = None, algorithms: Sequence[str] | None = None) -> dict[str, Any]:
+    """What a sweep (or the part of it ``tasks`` / ``algorithms`` select) should cost, running
+    nothing: ``{"methods": {label: {"trials", "priced", "seconds"}}, "seconds", "untimed", "workers"}``,
+    each trial priced by :func:`trial_seconds` (the finished results of its method in ``out``, if
+    given, else its tuning trial's cost); ``seconds`` is the wall time on ``workers`` workers of the
+    trials ``out`` has not finished, their training alone (a reference trial's evaluation has no price)."""
+    spec, trials = _selected(Path(spec_path), tasks, algorithms)
+    done = [r for r in read_results(out) if r.get("status") == "ok"] if out is not None else []
+    finished = {r["trial"] for r in done}
+    todo = [t for t in trials if t["trial"] not in finished]
+    methods: dict[str, dict[str, Any]] = {}
+    for t, price in zip(todo, trial_seconds(done, todo)):
+        m = methods.setdefault(algorithm_label(t), {"trials": 0, "priced": 0, "seconds": 0.0})
+        m["trials"] += 1
+        if price is not None:
+            m["priced"] += 1
+            m["seconds"] += price
+    seconds = sum(m["seconds"] for m in methods.values()) / max(1, workers)
+    untimed = sum(m["trials"] - m["priced"] for m in methods.values())
+    return {"methods": methods, "seconds": seconds, "untimed": untimed, "workers": workers,
+            "finished": len(trials) - len(todo)}
 
 
 def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: str | None = None,
@@ -729,20 +801,7 @@ def run_sweep(spec_path: str | os.PathLike, out: str | os.PathLike, *, address: 
     from ray import tune
 
     spec_path = Path(spec_path)
-    spec = load_sweep(spec_path)
-    trials = plan_trials(spec)
-    if tasks is not None:
-        unknown = sorted(set(tasks) - set(spec["tasks"]))
-        if unknown:
-            raise SweepError(f"--tasks {unknown}: not tasks of {spec_path.name}; its tasks: {spec['tasks']}")
-        spec = {**spec, "tasks": [t for t in spec["tasks"] if t in tasks]}
-        trials = [t for t in trials if t["task"] in tasks]
-    if algorithms is not None:
-        names = [e["name"] for e in spec["algorithms"]]
-        unknown = sorted(set(algorithms) - set(names))
-        if unknown:
-            raise SweepError(f"--algorithms {unknown}: not algorithms of {spec_path.name}; its algorithms: {names}")
-        trials = [t for t in trials if t["algorithm"] in algorithms]
+    spec, trials = _selected(spec_path, tasks, algorithms)
     _check_overrides(trials)
     out = Path(out).resolve()
     wipe = _check_out(spec_path, out, overwrite)  # reads only: refuses a folder of something else untouched
@@ -863,7 +922,9 @@ def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="seat-env sweep", description="run a benchmark sweep on Ray Tune "
                                  "(docs/protocol.md)")
     ap.add_argument("file", metavar="FILE.yaml")
-    ap.add_argument("--out", required=True, metavar="DIR")
+    ap.add_argument("--out", default=None, metavar="DIR", help="where the sweep writes (required unless --estimate)")
+    ap.add_argument("--estimate", action="store_true",
+                    help="run nothing: print what the sweep (or what --out has not finished of it) should cost")
     ap.add_argument("--address", default=None, help="an existing Ray cluster: 'auto' or 'ray://host:10001' "
                     "(default: start a local Ray on this machine)")
     ap.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray (default: all); one per trial")
@@ -879,11 +940,34 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _print_estimate(args: argparse.Namespace) -> int:
+    workers = args.num_cpus or os.cpu_count() or 1
+    try:
+        est = estimate(args.file, args.out, workers, args.tasks, args.algorithms)
+    except SweepError as exc:
+        print(f"seat-env sweep: error: {exc}", file=sys.stderr)
+        return 2
+    n = sum(m["trials"] for m in est["methods"].values())
+    done = f" ({est['finished']} finished in {args.out})" if args.out else ""
+    print(f"{Path(args.file).name}: {n} trials to run{done}; training time of each method, priced by its "
+          f"finished runs{' there' if args.out else ''} or its tuned configuration's tuning trial:")
+    for label, m in est["methods"].items():
+        cost = _fmt_eta(m["seconds"]) if m["priced"] else "-"
+        print(f"  {label:<28} {m['trials']:>4} trials {m['priced']:>4} priced  {cost:>8}")
+    print(f"on {workers} workers: {_fmt_remaining(est['seconds'], est['untimed'])}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``seat-env sweep``; returns the exit status."""
     args = _parser().parse_args(argv)
     if args.num_cpus is not None and args.num_cpus < 1:
         print(f"seat-env sweep: error: --num-cpus must be >= 1, got {args.num_cpus}", file=sys.stderr)
+        return 2
+    if args.estimate:
+        return _print_estimate(args)
+    if args.out is None:
+        print("seat-env sweep: error: --out DIR is required (unless --estimate)", file=sys.stderr)
         return 2
     try:
         res = run_sweep(args.file, args.out, address=args.address, overwrite=args.overwrite, num_cpus=args.num_cpus,
