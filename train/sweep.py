@@ -759,9 +759,10 @@ def estimate(spec_path: str | os.PathLike, out: str | os.PathLike | None = None,
              tasks: Sequence[str] | None = None, algorithms: Sequence[str] | None = None) -> dict[str, Any]:
     """What a sweep (or the part of it ``tasks`` / ``algorithms`` select) should cost, running
     nothing: ``{"methods": {label: {"trials", "priced", "seconds"}}, "seconds", "untimed", "workers"}``,
-    each trial priced by :func:`trial_seconds` (the finished results of its method in ``out``, if
-    given, else its tuning trial's cost); ``seconds`` is the wall time on ``workers`` workers of the
-    trials ``out`` has not finished, their training alone (a reference trial's evaluation has no price)."""
+    each trial priced by :func:`trial_seconds`: by the finished results of its method in ``out``, if
+    given (their training and evaluation), else by its tuning trial (its training alone); a
+    reference trial has no price until one has finished. ``seconds`` is the wall time on
+    ``workers`` workers of the trials ``out`` has not finished."""
     spec, trials = _selected(Path(spec_path), tasks, algorithms)
     done = [r for r in read_results(out) if r.get("status") == "ok"] if out is not None else []
     finished = {r["trial"] for r in done}
