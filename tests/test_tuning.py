@@ -92,9 +92,15 @@ def test_a_tuning_run_writes_its_best_configuration(tmp_path):
 def test_a_tuning_run_shows_each_trial_as_it_ends(tmp_path, capsys):
     pytest.importorskip("ray")
     kw = {"episode_duration": 2.0, "t_reach": 0.5}
-    tuning.tune_policy("skyhook", "TruckSeat", 2, num_cpus=1, env_kwargs=kw, out=tmp_path, progress=True)
+    best = tuning.tune_policy("skyhook", "TruckSeat", 2, num_cpus=1, env_kwargs=kw, out=tmp_path, progress=True)
     err = capsys.readouterr().err
     assert "[tune] skyhook on TruckSeat: trial 1/2 score " in err and "[tune] skyhook on TruckSeat: trial 2/2 score " in err
+    assert len(best["rows"]) == 2 and json.loads((tmp_path / tuning.TUNED).read_text())["TruckSeat"]["skyhook"] == \
+        json.loads(json.dumps(best, default=float))
+    # the same OUT, budget and space again: the entry is kept and said to be, nothing runs
+    again = tuning.tune_policy("skyhook", "TruckSeat", 2, num_cpus=1, env_kwargs=kw, out=tmp_path, progress=True)
+    assert again == json.loads(json.dumps(best, default=float))
+    assert "searched already in" in capsys.readouterr().err
 
 
 def test_a_tuned_reference_is_its_base_with_the_shipped_options(tmp_path, monkeypatch):
