@@ -22,6 +22,10 @@ def _write(tmp_path, text):
 
 
 BASE = "tasks: [TruckSeat]\nseeds: [0]\ntier: smoke\n"
+#: A budget of two rollouts of PPO's shipped config at 1 kHz (16 envs x 256 steps = 4.096 s): the smoke
+#: tier's 2 s is less than one, which a sweep refuses for it (PPO trains on whole rollouts)
+ROLLOUTS = 8.192
+FITS = BASE.replace("tier: smoke", f"budget: {ROLLOUTS}")
 
 
 @pytest.mark.parametrize("body, needle", [
@@ -57,8 +61,8 @@ def test_unequal_budgets_are_refused_naming_the_algorithms_and_budgets(tmp_path)
         sweep.load_sweep(_write(tmp_path, "tasks: [TruckSeat]\nseeds: [0]\nbudget: 4.0\n"
                                           "algorithms: [{name: ppo, budget: 3}, td3]\n"))
     # the same budget everywhere is one budget, whoever gives it
-    spec = sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [{name: ppo, budget: 2}, {name: sac, budget: 2.0}]\n"))
-    assert {t["budget_seconds"] for t in sweep.plan_trials(spec)} == {2.0}
+    spec = sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [{name: ppo, budget: 8.192}, {name: sac, budget: 8.192}]\n"))
+    assert {t["budget_seconds"] for t in sweep.plan_trials(spec)} == {8.192}
 
 
 def test_budgets_convert_to_each_trial_s_decisions(tmp_path):
@@ -67,8 +71,8 @@ def test_budgets_convert_to_each_trial_s_decisions(tmp_path):
     control period set in the file."""
     from seat_env.envs import make_config
 
-    seconds = sweep.benchmark.BUDGETS["smoke"]
-    spec = sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [ppo, sac, {name: td3, set: {decimation: 2}},\n"
+    seconds = ROLLOUTS
+    spec = sweep.load_sweep(_write(tmp_path, FITS + "algorithms: [ppo, sac, {name: td3, set: {decimation: 2}},\n"
                                    "  {name: ppo_residual, set: {env_kwargs.control_period: 0.002}}, smc_qft]\n"))
     trials = {t["algorithm"]: t for t in sweep.plan_trials(spec)}
     period = make_config("TruckSeat").control_period
@@ -114,11 +118,11 @@ def test_unknown_task_and_seed_are_refused(tmp_path):
 
 
 def test_plan_and_bad_training_keys(tmp_path):
-    spec = sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [smc_qft, {name: ppo, variants: {a: {}, b: {}}}]\n"))
+    spec = sweep.load_sweep(_write(tmp_path, FITS + "algorithms: [smc_qft, {name: ppo, variants: {a: {}, b: {}}}]\n"))
     trials = sweep.plan_trials(spec)
     assert [t["trial"] for t in trials] == ["smc_qft/TruckSeat", "ppo[a]/TruckSeat/s0", "ppo[b]/TruckSeat/s0"]
-    assert trials[0]["budget"] == 0 and trials[1]["budget"] == round(sweep.benchmark.BUDGETS["smoke"] / 0.001)
-    spec = sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [{name: ppo, set: {num_envs: 0}}]\n"))
+    assert trials[0]["budget"] == 0 and trials[1]["budget"] == round(ROLLOUTS / 0.001)
+    spec = sweep.load_sweep(_write(tmp_path, FITS + "algorithms: [{name: ppo, set: {num_envs: 0}}]\n"))
     with pytest.raises(sweep.SweepError, match="num_envs"):
         sweep._check_overrides(sweep.plan_trials(spec))
 
@@ -441,12 +445,28 @@ def test_every_training_algorithm_plans_as_a_sweep_entry(tmp_path):
     from train.algorithms import ALGOS
     from train.training import DEFAULTS, apply_overrides, load_config, merge_config, default_config_path
 
-    spec = sweep.load_sweep(_write(tmp_path, BASE + f"algorithms: [{', '.join(ALGOS)}]\n"))
+    spec = sweep.load_sweep(_write(tmp_path, FITS + f"algorithms: [{', '.join(ALGOS)}]\n"))
     trials = sweep.plan_trials(spec)
     assert [t["sb3_algo"] for t in trials] == list(ALGOS)
     for t in trials:  # each at the same simulated seconds, converted with its own config's decimation
         cfg = apply_overrides(merge_config(DEFAULTS, load_config(default_config_path(t["sb3_algo"], "SeatEnv/TruckSeat-v2"))), {})
-        assert t["budget"] == round(sweep.benchmark.BUDGETS["smoke"] / (1e-3 * cfg["decimation"]))
+        assert t["budget"] == round(ROLLOUTS / (1e-3 * cfg["decimation"]))
+
+
+def test_an_on_policy_budget_is_the_whole_rollouts_within_the_tier_never_more(tmp_path):
+    """PPO trains on whole rollouts (16 envs x 256 steps): at 50 Hz the short tier's 250 s are 3.05
+    of them, so it gets 3 (245.76 s) where SAC gets its 12 500 decisions (250 s), never 4 (327.68 s,
+    31 % more experience than the others); less than one rollout is refused, naming the rollout."""
+    short = sweep.benchmark.BUDGETS["short"]
+    spec = sweep.load_sweep(_write(tmp_path, BASE.replace("tier: smoke", "tier: short") +
+                                   "algorithms: [{name: ppo, set: {decimation: 20}}, {name: sac, set: {decimation: 20}},\n"
+                                   "  {name: ppo_residual, set: {decimation: 20}}]\n"))
+    budgets = {t["algorithm"]: t["budget"] for t in sweep.plan_trials(spec)}
+    assert budgets == {"ppo": 3 * 4096, "sac": round(short / 0.02), "ppo_residual": 3 * 4096}
+    assert short - 4096 * 0.02 < budgets["ppo"] * 0.02 <= short
+    with pytest.raises(sweep.SweepError, match=r"trial ppo/TruckSeat: 2 simulated seconds is less than one ppo rollout "
+                                               r"of this config \(num_envs 16 x n_steps 256 = 4096 decisions = 4.096 s\)"):
+        sweep.plan_trials(sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [ppo]\n")))
 
 
 def test_an_estimate_prices_a_tuned_learner_by_its_tuning_trial_and_runs_nothing(tmp_path, capsys):
@@ -462,14 +482,14 @@ def test_an_estimate_prices_a_tuned_learner_by_its_tuning_trial_and_runs_nothing
     tuned = tmp_path / "tuned.json"
     tuned.write_text(json.dumps({"PaperSeat": {"ppo": entry, "sac": {**entry, "rows": rows[:1]}}}))
     spec = tmp_path / "s.yaml"
-    spec.write_text(f"tasks: [PaperSeat]\nseeds: [0, 1, 2]\ntier: smoke\nalgorithms:\n  - {{name: ppo, tuned: {tuned}}}\n"
+    spec.write_text(f"tasks: [PaperSeat]\nseeds: [0, 1, 2]\nbudget: 40.96\nalgorithms:\n  - {{name: ppo, tuned: {tuned}}}\n"
                     f"  - {{name: sac, tuned: {tuned}}}\n  - smc_qft\n")
     est = sweep.estimate(spec, workers=2)
-    smoke = sweep.benchmark.BUDGETS["smoke"]
-    assert est["methods"]["ppo"] == {"trials": 3, "priced": 3, "seconds": pytest.approx(3 * 30.0 * smoke / 2.0)}
+    seconds = 40.96  # two of PPO's rollouts at the chosen decision interval (5 ms)
+    assert est["methods"]["ppo"] == {"trials": 3, "priced": 3, "seconds": pytest.approx(3 * 30.0 * seconds / 2.0)}
     # sac's chosen configuration has no recorded cost (tuned before costs were recorded)
     assert est["methods"]["sac"]["priced"] == 0 and est["methods"]["smc_qft"]["priced"] == 0
-    assert est["untimed"] == 4 and est["seconds"] == pytest.approx(3 * 30.0 * smoke / 2.0 / 2)
+    assert est["untimed"] == 4 and est["seconds"] == pytest.approx(3 * 30.0 * seconds / 2.0 / 2)
     out = tmp_path / "out"
     out.mkdir()
     (trial, *_) = [t for t in sweep.plan_trials(sweep.load_sweep(spec)) if t["algorithm"] == "ppo"]

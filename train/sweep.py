@@ -28,7 +28,7 @@ Results go to
 ``status`` (``ok`` / ``error``), ``algorithm``, ``variant``, ``task``, ``env_id``, ``seed``, ``budget``
 (the decisions the trial was given: SB3's ``total_timesteps``), ``budget_seconds`` (the simulated seconds
 they make: the tier's), ``simulated_seconds``, ``decisions`` and ``gradient_steps`` (the experience
-the training took: SB3 ends on a whole rollout, so PPO may take a little more than its budget; 0
+the training took: PPO's budget is the whole rollouts within the tier, never more; 0
 for a reference policy), ``learning_curve`` (the training-time evaluations against simulated
 seconds: :func:`train.training.learning_curve`; null for a reference policy), ``validation_curve``
 (with the file's ``validation_curve: K``: about K of the trial's checkpoints, evenly spaced and the
@@ -352,7 +352,7 @@ def plan_trials(spec: Mapping[str, Any]) -> list[dict[str, Any]]:
                     seconds = trial_budget_seconds(spec, entry)
                     try:
                         merged = apply_overrides(merge_config(DEFAULTS, cfg), overrides)
-                        budget = run_decisions(protocol.task_id(task, version), merged, seconds)
+                        budget = run_decisions(protocol.task_id(task, version), merged, seconds, algo)
                     except (ValueError, TypeError) as exc:
                         raise SweepError(f"trial {_key(label, task)}: {exc}") from None
                 for seed in spec["seeds"]:

@@ -525,12 +525,38 @@ def _callbacks(out: Path, cfg: Mapping[str, Any], eval_env: Any, n_envs: int, pr
 
 
 # --------------------------------------------------------------------------- train
-def run_decisions(env_id: str, cfg: Mapping[str, Any], simulated_seconds: float) -> int:
+def run_decisions(env_id: str, cfg: Mapping[str, Any], simulated_seconds: float, algo: str | None = None) -> int:
     """The decisions (SB3 ``total_timesteps``, summed over the envs) that give a run of config
     ``cfg`` (merged, with ``decimation`` and ``env_kwargs``) ``simulated_seconds`` of experience on
-    ``env_id``: :func:`seat_env.benchmark.budget_decisions`."""
-    return benchmark.budget_decisions(simulated_seconds, env_id, int(cfg.get("decimation", 1)),
-                                      cfg.get("env_kwargs") or {})
+    ``env_id`` (:func:`seat_env.benchmark.budget_decisions`). An on-policy ``algo`` trains on whole
+    rollouts (``num_envs`` × ``n_steps`` decisions; SB3 ends a run on one), so its budget is the
+    whole rollouts within those seconds: never more experience than another method's, less by
+    under one rollout. A budget of less than one rollout is refused (``ValueError`` naming it)."""
+    decisions = benchmark.budget_decisions(simulated_seconds, env_id, int(cfg.get("decimation", 1)),
+                                           cfg.get("env_kwargs") or {})
+    if algo not in ON_POLICY:
+        return decisions
+    envs, steps = int(cfg["num_envs"]), _n_steps(algo, cfg)
+    if envs < 1 or steps < 1:
+        raise ValueError(f"num_envs and algo_kwargs.n_steps must be >= 1, got {envs} and {steps}")
+    rollout = envs * steps
+    if decisions < rollout:
+        period = simulated_seconds / decisions
+        raise ValueError(f"{simulated_seconds:g} simulated seconds is less than one {algo} rollout of this config "
+                         f"(num_envs {envs} x n_steps {steps} = {rollout} decisions "
+                         f"= {rollout * period:g} s): {algo} trains on whole rollouts; give at least that or a "
+                         f"smaller algo_kwargs.n_steps or num_envs")
+    return decisions // rollout * rollout
+
+
+def _n_steps(algo: str, cfg: Mapping[str, Any]) -> int:
+    """An on-policy run's decisions per env per rollout: its config's ``n_steps`` or its algorithm's default."""
+    steps = (cfg.get("algo_kwargs") or {}).get("n_steps")
+    if steps is None:
+        import inspect
+
+        steps = inspect.signature(algo_class(algo).__init__).parameters["n_steps"].default
+    return int(steps)
 
 
 def _run_config(algo: str, env_id: str, config: Mapping[str, Any] | None, seed: int, total_timesteps: int | None,
@@ -552,7 +578,7 @@ def _run_config(algo: str, env_id: str, config: Mapping[str, Any] | None, seed: 
     cfg.pop("env", None)
     _check_config(cfg, seed)  # decimation and the rest named before the budget is converted with them
     if simulated_seconds is not None:
-        cfg["total_timesteps"] = run_decisions(env_id, cfg, simulated_seconds)
+        cfg["total_timesteps"] = run_decisions(env_id, cfg, simulated_seconds, algo)
     cfg["total_timesteps"] = int(cfg["total_timesteps"] if total_timesteps is None else total_timesteps)
     if cfg["total_timesteps"] < 1:
         raise ValueError(f"total_timesteps must be a positive int, got {cfg['total_timesteps']!r}")

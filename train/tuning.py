@@ -240,12 +240,9 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     under the trial's (smoke runs: short episodes, few envs)."""
     from seat_env import benchmark
 
-    from .choices import config_hash
-    from .sweep import _training_config
     from .training import prune_finished, run_record, train
 
-    algo, cfg, overrides = _training_config({"name": policy}, task, {**dict(train_set or {}), **dict(config)})
-    run_dir = Path(out) / "trials" / task / policy / config_hash(overrides)
+    algo, cfg, overrides, run_dir = _learner_trial(policy, task, config, out, train_set)
     seconds = benchmark.budget_seconds(LEARNER_TIER) if budget_seconds is None else float(budget_seconds)
     best = train(algo, protocol.task_id(task), cfg, seed=TUNING_SEED, simulated_seconds=seconds, out_dir=run_dir,
                  overrides=overrides, progress=False, verbose=0)
@@ -253,6 +250,34 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     recs = protocol.evaluate_task(task, f"sb3:{best}", TUNING_SPLIT, algo=algo.upper(), policy_name=str(run_dir),
                                   env_kwargs=env_kwargs)
     return {**protocol.score_cells(task, recs, *anchors), **_cost(run_record(best))}
+
+
+def _learner_trial(policy: str, task: str, config: Mapping[str, Any], out: str | Path,
+                   train_set: Mapping[str, Any] | None) -> tuple[str, dict[str, Any], dict[str, Any], Path]:
+    """``(algorithm, base config, overrides, run folder)`` of a learner's trial with ``config``:
+    the folder is keyed by the whole of its overrides, so one configuration is one run."""
+    from .choices import config_hash
+    from .sweep import _training_config
+
+    algo, cfg, overrides = _training_config({"name": policy}, task, {**dict(train_set or {}), **dict(config)})
+    return algo, cfg, overrides, Path(out) / "trials" / task / policy / config_hash(overrides)
+
+
+def _with_costs(entry: dict[str, Any], policy: str, task: str, out: str | Path,
+                train_set: Mapping[str, Any] | None) -> bool:
+    """Add :data:`TRIAL_COST` to a learner entry's trials (and defaults) tuned before costs were
+    recorded, from their runs' sidecars where the runs are there; whether anything was added."""
+    from .training import run_record
+
+    added = False
+    for cand in (*entry.get("rows", ()), *([entry["default"]] if "default" in entry else [])):
+        if all(k in cand for k in TRIAL_COST):
+            continue
+        best = _learner_trial(policy, task, cand.get("config", {}), out, train_set)[3] / "best_model.zip"
+        if best.with_suffix(".json").is_file():
+            cand.update(_cost(run_record(best)))
+            added = True
+    return added
 
 
 def search_objective(result: Mapping[str, Any]) -> float:
@@ -341,6 +366,8 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
     if best is not None:
         if progress:
             print(f"[tune] {policy} on {name}: searched already in {Path(out) / TUNED} (kept)", file=sys.stderr, flush=True)
+        if learner and _with_costs(best, policy, name, out, train_set):
+            _store(out, name, policy, best)
     else:
         import ray
         from ray import tune
