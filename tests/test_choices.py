@@ -10,7 +10,8 @@ from train import choices, sweep
 from train.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
-BASE = "tasks: [PaperSeat]\nseeds: [0]\ntier: smoke\n"
+# two rollouts of PPO's shipped config at 1 kHz: the smoke tier's 2 s is less than one (refused for PPO)
+BASE = "tasks: [PaperSeat]\nseeds: [0]\nbudget: 8.192\n"
 
 
 def _write(tmp_path, text, name="s.yaml"):
@@ -42,7 +43,8 @@ def test_bad_or_test_chosen_configurations_are_refused(tmp_path, body, needle):
 def test_a_test_chosen_configuration_may_still_be_evaluated_on_validation_or_under_protocol_1(tmp_path):
     spec = sweep.load_sweep(_write(tmp_path, BASE + "split: validation\nchosen_on: test\nalgorithms: [ppo]\n"))
     assert sweep.plan_trials(spec)[0]["chosen_on"] == "test"
-    assert sweep.load_sweep(_write(tmp_path, BASE + "chosen_on: test\nalgorithms: [ppo]\n"), version=1)
+    protocol_1 = BASE.replace("budget: 8.192", "tier: smoke")  # its budgets count decisions
+    assert sweep.load_sweep(_write(tmp_path, protocol_1 + "chosen_on: test\nalgorithms: [ppo]\n"), version=1)
 
 
 def test_the_ledger_refuses_a_second_test_evaluation_from_another_out(tmp_path):

@@ -164,7 +164,9 @@ def test_smoke_sweep_resumes_and_reports(tmp_path):
     ppo = yaml.safe_load(SMOKE.read_text())["algorithms"][0]["set"]
     rollout = ppo["num_envs"] * ppo["algo_kwargs.n_steps"]  # decisions per PPO update
     per_rollout = ppo["algo_kwargs.n_epochs"] * -(-rollout // ppo["algo_kwargs.batch_size"])
-    evals = list(range(ppo["eval.freq"], 2001, ppo["eval.freq"]))
+    every = sweep.protocol.run_schedule(2000)["eval.freq"]  # ten evaluations and checkpoints, the last at the end
+    evals = list(range(every, 2001, every))
+    assert len(evals) == sweep.protocol.EVALUATIONS_PER_RUN
     for r in lines:
         assert r["status"] == "ok" and r["budget"] == 2000 and r["split"] == "test"
         assert r["budget_seconds"] == smoke and r["decisions"] == 2000  # PaperSeat at 1 kHz, no decimation
@@ -174,7 +176,7 @@ def test_smoke_sweep_resumes_and_reports(tmp_path):
         period = sweep.benchmark.decision_period(r["env_id"])
         assert curve["simulated_seconds"] == pytest.approx([d * period for d in curve["decisions"]], rel=1e-12)
         assert len(curve["mean_return"]) == len(curve["decisions"])
-        vc = r["validation_curve"]  # the file's validation_curve: 2 -> both checkpoints, on validation
+        vc = r["validation_curve"]  # the file's validation_curve: 2 -> 2 of the 10 checkpoints, on validation
         assert vc["decisions"] == [1000, 2000] and all(math.isfinite(x) for x in vc["score"])
         assert vc["simulated_seconds"] == pytest.approx([d * period for d in vc["decisions"]], rel=1e-12)
         assert len(vc["ratios"]) == len(vc["failed"]) == 2
@@ -393,8 +395,7 @@ eval_env_kwargs: {episode_duration: 0.5, t_reach: 0.25}
 algorithms:
   - name: ppo
     set: {num_envs: 4, env_kwargs.episode_duration: 0.5, algo_kwargs.n_steps: 250, algo_kwargs.batch_size: 250,
-          algo_kwargs.n_epochs: 2, eval.freq: 5000, eval.episodes: 1, eval.env_kwargs.episode_duration: 0.5,
-          checkpoint.freq: 2000, log_formats: [csv]}
+          algo_kwargs.n_epochs: 2, eval.episodes: 1, eval.env_kwargs.episode_duration: 0.5, log_formats: [csv]}
 """
 
 
@@ -503,3 +504,21 @@ def test_an_estimate_prices_a_tuned_learner_by_its_tuning_trial_and_runs_nothing
     assert "s.yaml: 7 trials to run" in text and "(+ 4 runs not priced" in text
     assert not any(tmp_path.glob("*/.sweep.lock")) and sorted(p.name for p in out.iterdir()) == [sweep.RESULTS]
     assert main(["sweep", str(spec)]) == 2 and "--out DIR is required" in capsys.readouterr().err
+
+
+def test_every_learner_is_evaluated_and_checkpointed_at_the_same_simulated_times(tmp_path):
+    """Its best model is chosen among as many training-time evaluations whatever its decision
+    interval: ten, one at every tenth of the budget in simulated seconds (counted in decisions, a
+    1 kHz learner had twenty times as many as one at 50 Hz); a file may not set them per method."""
+    spec = sweep.load_sweep(_write(tmp_path, BASE.replace("tier: smoke", "tier: short") +
+                                   "algorithms: [ppo, {name: sac, set: {decimation: 20}}, {name: td3, set: {decimation: 1}}]\n"))
+    for t in sweep.plan_trials(spec):
+        period = sweep.benchmark.decision_period(sweep.protocol.task_id(t["task"]), t["overrides"].get(
+            "decimation", t["base_config"]["decimation"]))
+        for key in ("eval.freq", "checkpoint.freq"):
+            every = t["overrides"][key] * period  # simulated seconds between evaluations
+            assert t["budget"] // t["overrides"][key] == sweep.protocol.EVALUATIONS_PER_RUN, t["trial"]
+            assert every == pytest.approx(t["budget"] * period / 10, abs=period), t["trial"]
+    with pytest.raises(sweep.SweepError, match=r"algorithms\[0\] \(sac\): set sets \['eval.freq'\]; a trial is "
+                                               r"evaluated and checkpointed at every 1/10 of its budget"):
+        sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [{name: sac, set: {eval.freq: 1000}}]\n"))

@@ -330,7 +330,8 @@ def test_a_kept_learner_entry_tuned_before_costs_were_recorded_gets_them_from_it
              "default": {"score": 0.0, "failed": False}, "chosen": "search"}
     (tmp_path / tuning.TUNED).write_text(json.dumps({"PaperSeat": {"ppo": entry}}))
     cost = {"simulated_seconds": 250.0, "decisions": 25_000, "gradient_steps": 40, "wall_time_s": 12.5}
-    run = tuning._learner_trial("ppo", "PaperSeat", rows[0]["config"], tmp_path, None)[3]
+    run = tuning._learner_trial("ppo", "PaperSeat", rows[0]["config"], tmp_path, None,
+                                tuning.benchmark.budget_seconds(tuning.LEARNER_TIER))[3]
     run.mkdir(parents=True)
     (run / "best_model.json").write_text(json.dumps({**cost, "algo": "ppo"}))
     kept = tuning.tune_policy("ppo", "PaperSeat", 2, out=tmp_path, progress=False)

@@ -45,7 +45,7 @@ def validation_curve(run_dir: str | Path, task: str, episodes: int = CURVE_EPISO
                      progress: bool = True, env_kwargs: Mapping[str, Any] | None = None,
                      anchors: Mapping[str, Any] | None = None) -> dict[str, list[float]]:
     """``{"simulated_seconds", "decisions", "score", "ratios", "failed"}`` of ``run_dir``'s checkpoints
-    (every ``every``-th, the last always) scored on ``task``'s validation cells, oldest first. A
+    (every ``every``-th counted back from the last, which is always one) scored on ``task``'s validation cells, oldest first. A
     folder that is not a ``seat-env train --out``, or holds no checkpoint yet, is refused with a
     ``ValueError``. ``env_kwargs`` are added to every cell (smoke runs only: not the protocol's numbers).
     ``anchors``: the anchors on the same cells (:func:`curve_anchors`), evaluated here otherwise."""
@@ -80,7 +80,7 @@ def validation_curve(run_dir: str | Path, task: str, episodes: int = CURVE_EPISO
         atomic_write_text(store, json.dumps(have, default=float))
     ref, none = (cell_means_of(entry["anchors"][w]) for w in ("reference", "no_control"))
     points = entry.setdefault("points", {})
-    chosen = found[::every] + ([found[-1]] if (len(found) - 1) % every else [])
+    chosen = found[::-1][::every][::-1]  # evenly spaced back from the last, which is always scored
     for path, steps in chosen:
         if str(steps) in points:
             continue

@@ -35,7 +35,7 @@ from seat_env.benchmark import (BUDGETS, DEGRADATION_FLOOR, EPISODES, IMPROVEMEN
 
 __all__ = ["OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE_METRICS", "IMPROVEMENT_CAP", "DEGRADATION_FLOOR",
            "SEAT_MASSES", "VALIDATION_SEAT_MASSES", "SPLIT_SEAT_MASSES", "EPISODES", "SPLITS", "SEED_BASE",
-           "TRAINING_SEEDS", "BUDGETS", "N_BOOTSTRAP",
+           "TRAINING_SEEDS", "BUDGETS", "N_BOOTSTRAP", "EVALUATIONS_PER_RUN", "run_schedule",
            "task_id", "cells", "seeds", "evaluate_task", "cell_means", "task_score", "score_cells", "iqm",
            "episode_noise_intervals", "score_replicates", "iqm_difference",
            "interval_estimates", "probability_of_improvement", "performance_profile", "spearman", "ALIGNMENT_POLICIES",
@@ -43,6 +43,19 @@ __all__ = ["OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE_METRICS", "IMPROVEM
 
 #: Bootstrap resamples of the interval estimates.
 N_BOOTSTRAP = 2000
+#: Training-time evaluations (best-model choice on the training-evaluation seeds) and checkpoints
+#: of every learner's protocol run (a sweep's trial, a tuning trial): one at every tenth of its
+#: budget of simulated seconds, whatever its decision interval. Counted in decisions, as a
+#: config's ``eval.freq`` is, a 1 kHz learner would choose its best model among twenty times as
+#: many evaluations as one deciding at 50 Hz (SAC's short-tier trials: 12 at 1 kHz, none at 50 Hz).
+EVALUATIONS_PER_RUN = 10
+
+
+def run_schedule(decisions: int) -> dict[str, int]:
+    """The ``eval.freq`` and ``checkpoint.freq`` overrides (decisions summed over the envs) of a
+    protocol run of ``decisions``: :data:`EVALUATIONS_PER_RUN` evenly spaced, the last at its end."""
+    every = max(1, int(decisions) // EVALUATIONS_PER_RUN)
+    return {"eval.freq": every, "checkpoint.freq": every}
 #: Policies of the reward-alignment check: the reference policies and perturbed versions of them
 #: (label, baseline, constructor options); smc_qft's defaults are lam 20 1/s, eta 0.1 m/s, alpha 2,
 #: smc_sat's boundary layer 0.1 m/s, skyhook's natural frequency 2 Hz.

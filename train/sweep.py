@@ -202,6 +202,11 @@ def load_sweep(path: str | os.PathLike, version: int = protocol.PROTOCOL_VERSION
             if "total_timesteps" in over:
                 raise SweepError(f"sweep file {p.name}: algorithms[{i}] ({name}): {where} sets total_timesteps; "
                                  f"a trial's budget is the file's tier or budget")
+            scheduled = sorted(set(over) & set(protocol.run_schedule(1))) if unit != "decisions" else []
+            if scheduled:
+                raise SweepError(f"sweep file {p.name}: algorithms[{i}] ({name}): {where} sets {scheduled}; a "
+                                 f"trial is evaluated and checkpointed at every 1/{protocol.EVALUATIONS_PER_RUN} of "
+                                 f"its budget (train.protocol.run_schedule), the same for every method")
         names.append(entry)
     spec["algorithms"] = names
     spec.setdefault("name", p.stem)
@@ -308,6 +313,16 @@ def _training_config(entry: Mapping[str, Any], task: str, variant: Mapping[str, 
     return algo, cfg, overrides
 
 
+def protocol_budget(algo: str, task: str, cfg: Mapping[str, Any], overrides: Mapping[str, Any], seconds: float,
+                    version: int = protocol.PROTOCOL_VERSION) -> int:
+    """The decisions of a protocol run of ``algo`` on ``task`` with base config ``cfg`` and
+    ``overrides`` given ``seconds`` of simulated experience (:func:`train.training.run_decisions`)."""
+    from .training import DEFAULTS, apply_overrides, merge_config, run_decisions
+
+    merged = apply_overrides(merge_config(DEFAULTS, cfg), overrides)
+    return run_decisions(protocol.task_id(task, version), merged, seconds, algo)
+
+
 def algorithm_label(rec: Mapping[str, Any]) -> str:
     """An algorithm as results and reports name it: its entry name, with ``[variant]`` unless default."""
     v = rec.get("variant")
@@ -326,8 +341,6 @@ def plan_trials(spec: Mapping[str, Any]) -> list[dict[str, Any]]:
     trial's merged config (``decimation``, ``env_kwargs``) on the task's official id
     (:func:`train.training.run_decisions`), a budget of no decision a ``SweepError`` naming the
     trial; under protocol 1 the file's decisions (``budget_seconds`` None)."""
-    from .training import DEFAULTS, apply_overrides, merge_config, run_decisions
-
     refs = set(_baselines())
     version = spec.get("protocol_version", protocol.PROTOCOL_VERSION)
     in_decisions = benchmark.BUDGET_UNITS[version] == "decisions"
@@ -351,10 +364,10 @@ def plan_trials(spec: Mapping[str, Any]) -> list[dict[str, Any]]:
                 else:
                     seconds = trial_budget_seconds(spec, entry)
                     try:
-                        merged = apply_overrides(merge_config(DEFAULTS, cfg), overrides)
-                        budget = run_decisions(protocol.task_id(task, version), merged, seconds, algo)
+                        budget = protocol_budget(algo, task, cfg, overrides, seconds, version)
                     except (ValueError, TypeError) as exc:
                         raise SweepError(f"trial {_key(label, task)}: {exc}") from None
+                    overrides = {**overrides, **protocol.run_schedule(budget)}
                 for seed in spec["seeds"]:
                     trials.append({"trial": _key(label, task, f"s{seed}"),
                                    "algorithm": name, "variant": vname, "task": task, "seed": seed,

@@ -31,6 +31,7 @@ import sys
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from seat_env import benchmark
 from seat_env.benchmark import rank_key
 from seat_env.wrappers import PRESSURE_BANDWIDTH
 
@@ -238,12 +239,10 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     resumes it), and score its best model on ``task``'s validation cells against ``anchors``: the
     score's keys and what the trial cost (:data:`TRIAL_COST`). ``train_set``: fixed overrides
     under the trial's (smoke runs: short episodes, few envs)."""
-    from seat_env import benchmark
-
     from .training import prune_finished, run_record, train
 
-    algo, cfg, overrides, run_dir = _learner_trial(policy, task, config, out, train_set)
     seconds = benchmark.budget_seconds(LEARNER_TIER) if budget_seconds is None else float(budget_seconds)
+    algo, cfg, overrides, run_dir = _learner_trial(policy, task, config, out, train_set, seconds)
     best = train(algo, protocol.task_id(task), cfg, seed=TUNING_SEED, simulated_seconds=seconds, out_dir=run_dir,
                  overrides=overrides, progress=False, verbose=0)
     prune_finished(run_dir, keep_checkpoints=False)  # a trial is never trained further
@@ -253,18 +252,21 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
 
 
 def _learner_trial(policy: str, task: str, config: Mapping[str, Any], out: str | Path,
-                   train_set: Mapping[str, Any] | None) -> tuple[str, dict[str, Any], dict[str, Any], Path]:
-    """``(algorithm, base config, overrides, run folder)`` of a learner's trial with ``config``:
-    the folder is keyed by the whole of its overrides, so one configuration is one run."""
+                   train_set: Mapping[str, Any] | None, seconds: float) -> tuple[str, dict[str, Any], dict[str, Any], Path]:
+    """``(algorithm, base config, overrides, run folder)`` of a learner's trial with ``config`` and
+    ``seconds`` of experience, evaluated and checkpointed as every protocol run is
+    (``train.protocol.run_schedule``): the folder is keyed by the whole of its overrides, so one
+    configuration is one run."""
     from .choices import config_hash
-    from .sweep import _training_config
+    from .sweep import _training_config, protocol_budget
 
     algo, cfg, overrides = _training_config({"name": policy}, task, {**dict(train_set or {}), **dict(config)})
+    overrides.update(protocol.run_schedule(protocol_budget(algo, task, cfg, overrides, seconds)))
     return algo, cfg, overrides, Path(out) / "trials" / task / policy / config_hash(overrides)
 
 
 def _with_costs(entry: dict[str, Any], policy: str, task: str, out: str | Path,
-                train_set: Mapping[str, Any] | None) -> bool:
+                train_set: Mapping[str, Any] | None, seconds: float) -> bool:
     """Add :data:`TRIAL_COST` to a learner entry's trials (and defaults) tuned before costs were
     recorded, from their runs' sidecars where the runs are there; whether anything was added."""
     from .training import run_record
@@ -273,7 +275,7 @@ def _with_costs(entry: dict[str, Any], policy: str, task: str, out: str | Path,
     for cand in (*entry.get("rows", ()), *([entry["default"]] if "default" in entry else [])):
         if all(k in cand for k in TRIAL_COST):
             continue
-        best = _learner_trial(policy, task, cand.get("config", {}), out, train_set)[3] / "best_model.zip"
+        best = _learner_trial(policy, task, cand.get("config", {}), out, train_set, seconds)[3] / "best_model.zip"
         if best.with_suffix(".json").is_file():
             cand.update(_cost(run_record(best)))
             added = True
@@ -366,7 +368,8 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
     if best is not None:
         if progress:
             print(f"[tune] {policy} on {name}: searched already in {Path(out) / TUNED} (kept)", file=sys.stderr, flush=True)
-        if learner and _with_costs(best, policy, name, out, train_set):
+        seconds = benchmark.budget_seconds(LEARNER_TIER) if budget_seconds is None else float(budget_seconds)
+        if learner and _with_costs(best, policy, name, out, train_set, seconds):
             _store(out, name, policy, best)
     else:
         import ray

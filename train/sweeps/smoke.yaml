@@ -9,13 +9,11 @@ split: test
 tasks: [PaperSeat]
 seeds: [0, 1]
 eval_env_kwargs: {episode_duration: 0.5, t_reach: 0.25}
-validation_curve: 2          # both checkpoints of every trial scored on the validation cells
+validation_curve: 2          # 2 of the 10 checkpoints of every trial (train.protocol.run_schedule) scored on validation
 algorithms:
   - name: ppo
     set: {num_envs: 4, env_kwargs.episode_duration: 0.5, algo_kwargs.n_steps: 250, algo_kwargs.batch_size: 250,
-          algo_kwargs.n_epochs: 2, eval.freq: 1000, eval.episodes: 1, eval.env_kwargs.episode_duration: 0.5,
-          checkpoint.freq: 1000, log_formats: [csv]}
+          algo_kwargs.n_epochs: 2, eval.episodes: 1, eval.env_kwargs.episode_duration: 0.5, log_formats: [csv]}
   - name: ppo_residual
     set: {num_envs: 4, env_kwargs.episode_duration: 0.5, algo_kwargs.n_steps: 250, algo_kwargs.batch_size: 250,
-          algo_kwargs.n_epochs: 2, eval.freq: 1000, eval.episodes: 1, eval.env_kwargs.episode_duration: 0.5,
-          checkpoint.freq: 1000, log_formats: [csv]}
+          algo_kwargs.n_epochs: 2, eval.episodes: 1, eval.env_kwargs.episode_duration: 0.5, log_formats: [csv]}
