@@ -317,24 +317,3 @@ def test_the_learners_table_shows_each_shipped_choice_and_its_edges(tmp_path, mo
     assert row == ("| TruckSeat | `ppo_residual` | algo_kwargs.learning_rate 0.0029, decimation 20, zero_init True | "
                    "algo_kwargs.learning_rate (high), decimation (high) | 0.500 | 0.000 | 2: 0.500, 1 |")
 
-
-def test_a_kept_learner_entry_tuned_before_costs_were_recorded_gets_them_from_its_runs(tmp_path):
-    """A rerun keeps a finished task's entry; where its trials predate the cost record, each gets
-    what its own run's sidecar says (one configuration is one run folder), nothing is trained."""
-    space = tuning.check_space("ppo", None)
-    rows = [{"config": {"decimation": 10, "algo_kwargs.learning_rate": 1e-3}, "score": 0.2, "failed": False},
-            {"config": {"decimation": 1, "algo_kwargs.learning_rate": 1e-4}, "score": 0.1, "failed": False}]
-    entry = {"config": rows[0]["config"], "validation_score": 0.2, "trials": 2, "rows": rows,
-             "space": {k: list(v) for k, v in space.items()}, "split": "validation", "protocol_version": 2,
-             "search": tuning.TUNING_SEARCH, "search_seed": 0, "ranking": tuning.TUNING_RANKING,
-             "default": {"score": 0.0, "failed": False}, "chosen": "search"}
-    (tmp_path / tuning.TUNED).write_text(json.dumps({"PaperSeat": {"ppo": entry}}))
-    cost = {"simulated_seconds": 250.0, "decisions": 25_000, "gradient_steps": 40, "wall_time_s": 12.5}
-    run = tuning._learner_trial("ppo", "PaperSeat", rows[0]["config"], tmp_path, None,
-                                tuning.benchmark.budget_seconds(tuning.LEARNER_TIER))[3]
-    run.mkdir(parents=True)
-    (run / "best_model.json").write_text(json.dumps({**cost, "algo": "ppo"}))
-    kept = tuning.tune_policy("ppo", "PaperSeat", 2, out=tmp_path, progress=False)
-    assert kept["rows"][0] == {**rows[0], **cost}
-    assert kept["rows"][1] == rows[1] and kept["default"] == entry["default"]  # their runs are not there
-    assert json.loads((tmp_path / tuning.TUNED).read_text())["PaperSeat"]["ppo"] == kept

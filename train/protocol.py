@@ -56,6 +56,8 @@ def run_schedule(decisions: int) -> dict[str, int]:
     protocol run of ``decisions``: :data:`EVALUATIONS_PER_RUN` evenly spaced, the last at its end."""
     every = max(1, int(decisions) // EVALUATIONS_PER_RUN)
     return {"eval.freq": every, "checkpoint.freq": every}
+
+
 #: Policies of the reward-alignment check: the reference policies and perturbed versions of them
 #: (label, baseline, constructor options); smc_qft's defaults are lam 20 1/s, eta 0.1 m/s, alpha 2,
 #: smc_sat's boundary layer 0.1 m/s, skyhook's natural frequency 2 Hz.

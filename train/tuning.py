@@ -265,23 +265,6 @@ def _learner_trial(policy: str, task: str, config: Mapping[str, Any], out: str |
     return algo, cfg, overrides, Path(out) / "trials" / task / policy / config_hash(overrides)
 
 
-def _with_costs(entry: dict[str, Any], policy: str, task: str, out: str | Path,
-                train_set: Mapping[str, Any] | None, seconds: float) -> bool:
-    """Add :data:`TRIAL_COST` to a learner entry's trials (and defaults) tuned before costs were
-    recorded, from their runs' sidecars where the runs are there; whether anything was added."""
-    from .training import run_record
-
-    added = False
-    for cand in (*entry.get("rows", ()), *([entry["default"]] if "default" in entry else [])):
-        if all(k in cand for k in TRIAL_COST):
-            continue
-        best = _learner_trial(policy, task, cand.get("config", {}), out, train_set, seconds)[3] / "best_model.zip"
-        if best.with_suffix(".json").is_file():
-            cand.update(_cost(run_record(best)))
-            added = True
-    return added
-
-
 def search_objective(result: Mapping[str, Any]) -> float:
     """What the search maximises for a trial's result: its validation score, or ``-inf`` if it
     failed (an episode ended early), so that TPE ranks trials as :data:`TUNING_RANKING` does
@@ -368,9 +351,6 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
     if best is not None:
         if progress:
             print(f"[tune] {policy} on {name}: searched already in {Path(out) / TUNED} (kept)", file=sys.stderr, flush=True)
-        seconds = benchmark.budget_seconds(LEARNER_TIER) if budget_seconds is None else float(budget_seconds)
-        if learner and _with_costs(best, policy, name, out, train_set, seconds):
-            _store(out, name, policy, best)
     else:
         import ray
         from ray import tune
