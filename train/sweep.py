@@ -313,14 +313,17 @@ def _training_config(entry: Mapping[str, Any], task: str, variant: Mapping[str, 
     return algo, cfg, overrides
 
 
-def protocol_budget(algo: str, task: str, cfg: Mapping[str, Any], overrides: Mapping[str, Any], seconds: float,
-                    version: int = protocol.PROTOCOL_VERSION) -> int:
-    """The decisions of a protocol run of ``algo`` on ``task`` with base config ``cfg`` and
-    ``overrides`` given ``seconds`` of simulated experience (:func:`train.training.run_decisions`)."""
+def protocol_run(algo: str, task: str, cfg: Mapping[str, Any], overrides: Mapping[str, Any], seconds: float,
+                 version: int = protocol.PROTOCOL_VERSION) -> tuple[int, dict[str, Any]]:
+    """``(decisions, overrides)`` of a protocol run of ``algo`` on ``task`` with base config ``cfg``
+    and ``overrides`` given ``seconds`` of simulated experience: its budget
+    (:func:`train.training.run_decisions`) and the overrides with its evaluations and checkpoints
+    (:func:`train.protocol.run_schedule`), as every sweep trial and tuning trial runs."""
     from .training import DEFAULTS, apply_overrides, merge_config, run_decisions
 
     merged = apply_overrides(merge_config(DEFAULTS, cfg), overrides)
-    return run_decisions(protocol.task_id(task, version), merged, seconds, algo)
+    decisions = run_decisions(protocol.task_id(task, version), merged, seconds, algo)
+    return decisions, {**overrides, **protocol.run_schedule(decisions)}
 
 
 def algorithm_label(rec: Mapping[str, Any]) -> str:
@@ -364,10 +367,9 @@ def plan_trials(spec: Mapping[str, Any]) -> list[dict[str, Any]]:
                 else:
                     seconds = trial_budget_seconds(spec, entry)
                     try:
-                        budget = protocol_budget(algo, task, cfg, overrides, seconds, version)
+                        budget, overrides = protocol_run(algo, task, cfg, overrides, seconds, version)
                     except (ValueError, TypeError) as exc:
                         raise SweepError(f"trial {_key(label, task)}: {exc}") from None
-                    overrides = {**overrides, **protocol.run_schedule(budget)}
                 for seed in spec["seeds"]:
                     trials.append({"trial": _key(label, task, f"s{seed}"),
                                    "algorithm": name, "variant": vname, "task": task, "seed": seed,

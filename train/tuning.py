@@ -239,30 +239,20 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     resumes it), and score its best model on ``task``'s validation cells against ``anchors``: the
     score's keys and what the trial cost (:data:`TRIAL_COST`). ``train_set``: fixed overrides
     under the trial's (smoke runs: short episodes, few envs)."""
+    from .choices import config_hash
+    from .sweep import _training_config, protocol_run
     from .training import prune_finished, run_record, train
 
     seconds = benchmark.budget_seconds(LEARNER_TIER) if budget_seconds is None else float(budget_seconds)
-    algo, cfg, overrides, run_dir = _learner_trial(policy, task, config, out, train_set, seconds)
+    algo, cfg, overrides = _training_config({"name": policy}, task, {**dict(train_set or {}), **dict(config)})
+    _, overrides = protocol_run(algo, task, cfg, overrides, seconds)  # evaluated as every protocol run is
+    run_dir = Path(out) / "trials" / task / policy / config_hash(overrides)  # one configuration, one run
     best = train(algo, protocol.task_id(task), cfg, seed=TUNING_SEED, simulated_seconds=seconds, out_dir=run_dir,
                  overrides=overrides, progress=False, verbose=0)
     prune_finished(run_dir, keep_checkpoints=False)  # a trial is never trained further
     recs = protocol.evaluate_task(task, f"sb3:{best}", TUNING_SPLIT, algo=algo.upper(), policy_name=str(run_dir),
                                   env_kwargs=env_kwargs)
     return {**protocol.score_cells(task, recs, *anchors), **_cost(run_record(best))}
-
-
-def _learner_trial(policy: str, task: str, config: Mapping[str, Any], out: str | Path,
-                   train_set: Mapping[str, Any] | None, seconds: float) -> tuple[str, dict[str, Any], dict[str, Any], Path]:
-    """``(algorithm, base config, overrides, run folder)`` of a learner's trial with ``config`` and
-    ``seconds`` of experience, evaluated and checkpointed as every protocol run is
-    (``train.protocol.run_schedule``): the folder is keyed by the whole of its overrides, so one
-    configuration is one run."""
-    from .choices import config_hash
-    from .sweep import _training_config, protocol_budget
-
-    algo, cfg, overrides = _training_config({"name": policy}, task, {**dict(train_set or {}), **dict(config)})
-    overrides.update(protocol.run_schedule(protocol_budget(algo, task, cfg, overrides, seconds)))
-    return algo, cfg, overrides, Path(out) / "trials" / task / policy / config_hash(overrides)
 
 
 def search_objective(result: Mapping[str, Any]) -> float:
