@@ -174,13 +174,20 @@ def test_a_learner_tuning_trains_each_trial_and_a_sweep_entry_takes_its_choice(t
              "algo_kwargs.batch_size": 250, "algo_kwargs.n_epochs": 1, "eval.freq": 1000, "eval.episodes": 1,
              "eval.env_kwargs.episode_duration": 0.5, "checkpoint.freq": 1000, "log_formats": ["csv"]}
     space = {"algo_kwargs.learning_rate": (1e-4, 1e-3), "policy_kwargs.log_std_init": [-2.0, -1.0]}
-    best = tuning.tune_policy("ppo", "PaperSeat", 2, space=space, num_cpus=2, env_kwargs=kw, out=tmp_path,
+    best = tuning.tune_policy("ppo", "PaperSeat", 2, space=space, num_cpus=1, env_kwargs=kw, out=tmp_path,
                               progress=False, train_set=small, budget_seconds=1.0)
     assert len(best["rows"]) == 2 and set(best["config"] or best["search_best"]["config"]) == set(space)
     assert len(list((tmp_path / "trials" / "PaperSeat" / "ppo").glob("*/best_model.zip"))) == 3  # + the default
     for cand in (*best["rows"], best["default"]):  # what each trial cost: 1 s at 1 kHz, 4 PPO updates of 1 epoch
         assert cand["decisions"] == 1000 and cand["simulated_seconds"] == pytest.approx(1.0, rel=1e-12)
         assert cand["gradient_steps"] == 4 and cand["wall_time_s"] > 0
+    # another machine with the trial results alone (no models, no tuned.json) replays the same search, training nothing
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    (moved / tuning.TRIAL_RESULTS).write_bytes((tmp_path / tuning.TRIAL_RESULTS).read_bytes())
+    again = tuning.tune_policy("ppo", "PaperSeat", 2, space=space, num_cpus=1, env_kwargs=kw, out=moved,
+                               progress=False, train_set=small, budget_seconds=1.0)
+    assert again == json.loads(json.dumps(best, default=float)) and not (moved / "trials").exists()
     text = (f"tasks: [PaperSeat]\nseeds: [0]\nbudget: 40.96\nalgorithms:\n"
             f"  - {{name: ppo, tuned: {tmp_path / tuning.TUNED}}}\n")
     (tmp_path / "s.yaml").write_text(text)
@@ -190,6 +197,26 @@ def test_a_learner_tuning_trains_each_trial_and_a_sweep_entry_takes_its_choice(t
     (tmp_path / "t.yaml").write_text(text.replace("[PaperSeat]", "[PaperSeat, TruckSeat]"))
     with pytest.raises(sweep.SweepError, match=r"holds no tuned 'ppo' for \['TruckSeat'\]"):
         sweep.load_sweep(tmp_path / "t.yaml")
+
+
+def test_a_trial_s_result_is_recorded_once_and_read_back_whatever_a_crash_left(tmp_path):
+    import numpy as np
+
+    key = {"task": "PaperSeat", "policy": "ppo", "digest": "d", "budget_seconds": 250.0, "protocol_version": 2,
+           "env_kwargs": {}}
+    tuning._record_trial(tmp_path, key, {"decimation": 5}, {"score": np.float64(0.25), "failed": np.bool_(False),
+                                                           "decisions": np.int64(49152)})
+    with open(tmp_path / tuning.TRIAL_RESULTS, "a") as fh:
+        fh.write('{"key": {"task": "PaperSeat", "policy": "ppo", "dig')  # a line a crash cut short
+    later = {**key, "digest": "e"}
+    tuning._record_trial(tmp_path, later, {"decimation": 2}, {"score": -0.5, "failed": True})
+    found = tuning.recorded_trials(tmp_path)
+    assert found == {tuning._trial_key(key): {"score": 0.25, "failed": False, "decisions": 49152},
+                     tuning._trial_key(later): {"score": -0.5, "failed": True}}
+    assert found[tuning._trial_key(key)]["failed"] is False
+    # another budget (or task, method, configuration, episodes) is another trial
+    assert tuning._trial_key({**key, "budget_seconds": 40.96}) not in found
+    assert tuning.recorded_trials(tmp_path / "none") == {}
 
 
 def test_a_choice_at_an_edge_of_its_range_is_named():

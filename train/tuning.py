@@ -16,7 +16,8 @@ reference scores exactly 1; a learner's trial trains it first (:func:`learner_va
 writes ``OUT/tuned.json`` (``{task: {policy: {"config", "validation_score", "trials", "space",
 "rows", ...}}}``), merging into what is there, one task at a time, atomically; run again, it
 keeps the tasks already tuned with the same budget, space and search and tunes the rest
-(resume). ``--ship`` copies a reference's entries into the file the ``<name>_tuned`` references
+(resume), replaying a learner's finished trials from ``OUT/trial_results.jsonl``
+(:data:`TRIAL_RESULTS`): those two small files carry a tuning to another machine. ``--ship`` copies a reference's entries into the file the ``<name>_tuned`` references
 read (``baselines.make("smc_qft_tuned", env)``) and a learner's into
 :data:`LEARNERS_TUNED_PATH`, which a sweep entry's ``tuned:`` names.
 """
@@ -27,6 +28,7 @@ import argparse
 import inspect
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -38,7 +40,7 @@ from seat_env.wrappers import PRESSURE_BANDWIDTH
 from . import protocol
 from .training import RUN_EXPERIENCE
 
-__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "validation_score",
+__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "validation_score",
            "tune_policy", "ship", "main"]
 
 #: Log-uniform ``(low, high)`` ranges of each method's constructor options: each spans the
@@ -204,14 +206,18 @@ def check_space(policy: str, space: Mapping[str, Any] | None = None) -> dict[str
     return {k: list(v) if isinstance(v, list) else (float(v[0]), float(v[1])) for k, v in space.items()}
 
 
-def _searcher(seed: int) -> Any:
-    """Ray Tune's search algorithm of :data:`TUNING_SEARCH` (seeded)."""
+def _searcher(seed: int, num_cpus: int | None = None) -> Any:
+    """Ray Tune's search algorithm of :data:`TUNING_SEARCH` (seeded), asked for a trial only while
+    fewer than ``num_cpus`` run (default: every core): each draw sees every result before it, so
+    one trial at a time (``num_cpus`` 1) draws the same trials whenever it runs, a replay too."""
     import optuna
+    from ray.tune.search import ConcurrencyLimiter
     from ray.tune.search.optuna import OptunaSearch
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    return OptunaSearch(sampler=optuna.samplers.TPESampler(n_startup_trials=TPE_STARTUP_TRIALS, multivariate=True,
-                                                           seed=seed))
+    search = OptunaSearch(sampler=optuna.samplers.TPESampler(n_startup_trials=TPE_STARTUP_TRIALS, multivariate=True,
+                                                             seed=seed))
+    return ConcurrencyLimiter(search, max_concurrent=max(int(num_cpus or os.cpu_count() or 1), 1))
 
 
 def _sampler(spec: Any) -> Any:
@@ -237,7 +243,8 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     ``config`` over its shipped config for :data:`LEARNER_TIER`'s simulated seconds (or
     ``budget_seconds``) at :data:`TUNING_SEED`, in ``OUT/trials/<task>/<policy>/<digest>`` (a rerun
     resumes it), and score its best model on ``task``'s validation cells against ``anchors``: the
-    score's keys and what the trial cost (:data:`TRIAL_COST`). ``train_set``: fixed overrides
+    score's keys and what the trial cost (:data:`TRIAL_COST`), recorded in ``OUT``'s
+    :data:`TRIAL_RESULTS` (a trial recorded there is not run again). ``train_set``: fixed overrides
     under the trial's (smoke runs: short episodes, few envs)."""
     from .choices import config_hash
     from .sweep import _training_config, protocol_run
@@ -246,13 +253,69 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     seconds = benchmark.budget_seconds(LEARNER_TIER) if budget_seconds is None else float(budget_seconds)
     algo, cfg, overrides = _training_config({"name": policy}, task, {**dict(train_set or {}), **dict(config)})
     _, overrides = protocol_run(algo, task, cfg, overrides, seconds)  # evaluated as every protocol run is
-    run_dir = Path(out) / "trials" / task / policy / config_hash(overrides)  # one configuration, one run
+    digest = config_hash(overrides)
+    run_dir = Path(out) / "trials" / task / policy / digest  # one configuration, one run
+    key = {"task": task, "policy": policy, "digest": digest, "budget_seconds": seconds,
+           "protocol_version": protocol.PROTOCOL_VERSION, "env_kwargs": dict(env_kwargs or {})}
+    done = recorded_trials(out).get(_trial_key(key))
+    if done is not None:  # scored before, on this or another machine: not trained again
+        return done
     best = train(algo, protocol.task_id(task), cfg, seed=TUNING_SEED, simulated_seconds=seconds, out_dir=run_dir,
                  overrides=overrides, progress=False, verbose=0)
     prune_finished(run_dir, keep_checkpoints=False)  # a trial is never trained further
     recs = protocol.evaluate_task(task, f"sb3:{best}", TUNING_SPLIT, algo=algo.upper(), policy_name=str(run_dir),
                                   env_kwargs=env_kwargs)
-    return {**protocol.score_cells(task, recs, *anchors), **_cost(run_record(best))}
+    result = {**protocol.score_cells(task, recs, *anchors), **_cost(run_record(best))}
+    _record_trial(out, key, overrides, result)
+    return result
+
+
+#: ``OUT/trial_results.jsonl``: every finished learner trial's score and cost, a JSON line each,
+#: keyed by task, method, its overrides' digest, budget, protocol version and episodes. A rerun
+#: replays a recorded trial from it instead of training again (the seeded search, shown the same
+#: results, draws the same trials), so this small file and ``OUT/tuned.json`` are all a tuning needs
+#: to resume on another machine: the trained models under ``OUT/trials`` are not.
+TRIAL_RESULTS = "trial_results.jsonl"
+
+
+def _trial_key(key: Mapping[str, Any]) -> str:
+    return json.dumps(key, sort_keys=True, default=float)
+
+
+def recorded_trials(out: str | Path) -> dict[str, dict[str, Any]]:
+    """The results of :data:`TRIAL_RESULTS` in ``out`` by their key (the last of a key's lines;
+    a line left unfinished by a crash is skipped: its trial runs again)."""
+    path = Path(out) / TRIAL_RESULTS
+    found: dict[str, dict[str, Any]] = {}
+    for line in path.read_text(encoding="utf-8").splitlines() if path.is_file() else ():
+        try:
+            row = json.loads(line)
+            found[_trial_key(row["key"])] = row["result"]
+        except (ValueError, KeyError, TypeError):
+            continue
+    return found
+
+
+def _record_trial(out: str | Path, key: Mapping[str, Any], overrides: Mapping[str, Any],
+                  result: Mapping[str, Any]) -> None:
+    """Append one trial's line to ``OUT/trial_results.jsonl`` (one write, under the file's lock)."""
+    from .atomic import locked
+    from .training import source_revision
+
+    path = Path(out) / TRIAL_RESULTS
+    row = {"key": dict(key), "overrides": dict(overrides), "source": source_revision(),
+           "result": json.loads(json.dumps(result, default=_plain))}
+    with locked(path.with_name(f".{TRIAL_RESULTS}.lock")):
+        with open(path, "a+", encoding="utf-8") as fh:
+            cut = fh.tell() > 0 and (fh.seek(fh.tell() - 1), fh.read(1))[1] != "\n"  # a crash's unfinished line
+            fh.write(("\n" if cut else "") + json.dumps(row, sort_keys=True) + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+def _plain(value: Any) -> Any:
+    """A numpy scalar as the Python number (or bool) it holds, for JSON."""
+    return value.item() if hasattr(value, "item") else float(value)
 
 
 def search_objective(result: Mapping[str, Any]) -> float:
@@ -359,7 +422,7 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
                 tune.with_resources(trainable, {"cpu": 1}),
                 param_space={k: _sampler(v) for k, v in checked.items()},
                 tune_config=tune.TuneConfig(num_samples=trials, metric="objective", mode="max",
-                                            search_alg=_searcher(seed)),
+                                            search_alg=_searcher(seed, num_cpus)),
                 run_config=tune.RunConfig(verbose=0, storage_path=str(Path(out or ".").resolve() / "ray_results"),
                                           callbacks=[_progress(f"{policy} on {name}", trials)] if progress else None))
             grid = tuner.fit()
