@@ -470,6 +470,34 @@ def test_an_on_policy_budget_is_the_whole_rollouts_within_the_tier_never_more(tm
         sweep.plan_trials(sweep.load_sweep(_write(tmp_path, BASE + "algorithms: [ppo]\n")))
 
 
+def test_a_learner_spends_the_same_simulated_seconds_at_random_and_remembers_as_many_whatever_its_interval(tmp_path):
+    """SAC's config warms up for 5 000 decisions and keeps 200 000 at 200 Hz (25 s and 1 000 s): a
+    trial at 1 kHz or 50 Hz holds those seconds (counted in decisions, 2 % of the short tier's
+    250 s at 1 kHz, 40 % at 50 Hz), one at the config's interval or setting the span itself keeps
+    its decisions, and PPO (no such span) is left as it was."""
+    spec = sweep.load_sweep(_write(tmp_path, BASE.replace("tier: smoke", "tier: short") +
+                                   "algorithms: [ppo, sac, {name: sac, variants: {fast: {decimation: 1}, slow: {decimation: 20},\n"
+                                   "  own: {decimation: 20, algo_kwargs.learning_starts: 100}}}, {name: td3, set: {decimation: 20}}]\n"))
+    by = {(t["algorithm"], t["variant"]): t for t in sweep.plan_trials(spec)}
+    for (name, variant), t in by.items():
+        period = sweep.benchmark.decision_period(sweep.protocol.task_id(t["task"]),
+                                                 t["overrides"].get("decimation", t["base_config"]["decimation"]))
+        base_period = sweep.benchmark.decision_period(sweep.protocol.task_id(t["task"]), t["base_config"]["decimation"])
+        for key in sweep.protocol.EXPERIENCE_SPANS:
+            declared = t["base_config"]["algo_kwargs"].get(key.split(".")[1])
+            if declared is None:
+                assert key not in t["overrides"], (name, variant)  # PPO: nothing to hold
+            elif variant == "own" and key.endswith("learning_starts"):
+                assert t["overrides"][key] == 100  # the file's own count is the file's
+            else:
+                held = t["overrides"].get(key, declared)
+                assert held * period == pytest.approx(declared * base_period, rel=1e-12), (name, variant, key)
+    assert by[("sac", "fast")]["overrides"]["algo_kwargs.learning_starts"] == 25_000
+    assert by[("sac", "slow")]["overrides"]["algo_kwargs.learning_starts"] == 1_250
+    assert by[("td3", "default")]["overrides"]["algo_kwargs.learning_starts"] == 2_500  # 50 s of the 250, not 200
+    assert "algo_kwargs.learning_starts" not in by[("sac", "default")]["overrides"]
+
+
 def test_an_estimate_prices_a_tuned_learner_by_its_tuning_trial_and_runs_nothing(tmp_path, capsys):
     """Before a sweep has a finished run, a tuned learner's trials are priced by the tuning trial of
     the chosen configuration, scaled to the sweep's simulated seconds; a finished run of the method

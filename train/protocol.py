@@ -35,7 +35,7 @@ from seat_env.benchmark import (BUDGETS, DEGRADATION_FLOOR, EPISODES, IMPROVEMEN
 
 __all__ = ["OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE_METRICS", "IMPROVEMENT_CAP", "DEGRADATION_FLOOR",
            "SEAT_MASSES", "VALIDATION_SEAT_MASSES", "SPLIT_SEAT_MASSES", "EPISODES", "SPLITS", "SEED_BASE",
-           "TRAINING_SEEDS", "BUDGETS", "N_BOOTSTRAP", "EVALUATIONS_PER_RUN", "run_schedule",
+           "TRAINING_SEEDS", "BUDGETS", "N_BOOTSTRAP", "EVALUATIONS_PER_RUN", "run_schedule", "EXPERIENCE_SPANS", "held_spans",
            "task_id", "cells", "seeds", "evaluate_task", "cell_means", "task_score", "score_cells", "iqm",
            "episode_noise_intervals", "score_replicates", "iqm_difference",
            "interval_estimates", "probability_of_improvement", "performance_profile", "spearman", "ALIGNMENT_POLICIES",
@@ -56,6 +56,36 @@ def run_schedule(decisions: int) -> dict[str, int]:
     protocol run of ``decisions``: :data:`EVALUATIONS_PER_RUN` evenly spaced, the last at its end."""
     every = max(1, int(decisions) // EVALUATIONS_PER_RUN)
     return {"eval.freq": every, "checkpoint.freq": every}
+
+
+#: SB3's arguments that count decisions for a span of experience: the random warm-up before
+#: learning starts and the replay memory. A training config declares them at its own decision
+#: interval; a protocol run whose overrides change the interval (a tuning trial's ``decimation``)
+#: holds their simulated seconds (:func:`held_spans`), so that the interval changes how often the
+#: agent decides, not how much of its budget it spends acting at random: counted in decisions, SAC's
+#: 5 000-decision warm-up (25 s at 200 Hz) would be 2 % of a short-tier run at 1 kHz and 40 % at
+#: 50 Hz, TD3's 10 000 80 %.
+EXPERIENCE_SPANS = ("algo_kwargs.learning_starts", "algo_kwargs.buffer_size")
+
+
+def held_spans(config: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, int]:
+    """The overrides that hold ``config``'s :data:`EXPERIENCE_SPANS` (decisions at its
+    ``decimation``) at their simulated seconds under ``overrides``' decimation: each span times
+    the config's decimation over the run's, rounded. A span the overrides set, or the config
+    lacks, is left alone; so is every span where the decimation is the config's (or is not a
+    positive int: the training config's checks refuse that, naming it)."""
+    base = config.get("decimation", 1)
+    run = overrides.get("decimation", base)
+    if not all(isinstance(d, int) and not isinstance(d, bool) and d >= 1 for d in (base, run)) or run == base:
+        return {}
+    held = {}
+    for key in EXPERIENCE_SPANS:
+        node: Any = config
+        for part in key.split("."):
+            node = node.get(part) if isinstance(node, Mapping) else None
+        if key not in overrides and isinstance(node, int) and not isinstance(node, bool):
+            held[key] = max(1, round(node * base / run))
+    return held
 
 
 #: Policies of the reward-alignment check: the reference policies and perturbed versions of them

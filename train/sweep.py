@@ -317,12 +317,14 @@ def protocol_run(algo: str, task: str, cfg: Mapping[str, Any], overrides: Mappin
                  version: int = protocol.PROTOCOL_VERSION) -> tuple[int, dict[str, Any]]:
     """``(decisions, overrides)`` of a protocol run of ``algo`` on ``task`` with base config ``cfg``
     and ``overrides`` given ``seconds`` of simulated experience: its budget
-    (:func:`train.training.run_decisions`) and the overrides with its evaluations and checkpoints
-    (:func:`train.protocol.run_schedule`), as every sweep trial and tuning trial runs."""
+    (:func:`train.training.run_decisions`) and the overrides with its warm-up and replay memory
+    held at the config's simulated seconds (:func:`train.protocol.held_spans`) and its evaluations
+    and checkpoints (:func:`train.protocol.run_schedule`), as every sweep trial and tuning trial runs."""
     from .training import DEFAULTS, apply_overrides, merge_config, run_decisions
 
-    merged = apply_overrides(merge_config(DEFAULTS, cfg), overrides)
-    decisions = run_decisions(protocol.task_id(task, version), merged, seconds, algo)
+    base = merge_config(DEFAULTS, cfg)
+    overrides = {**overrides, **protocol.held_spans(base, overrides)}
+    decisions = run_decisions(protocol.task_id(task, version), apply_overrides(base, overrides), seconds, algo)
     return decisions, {**overrides, **protocol.run_schedule(decisions)}
 
 
