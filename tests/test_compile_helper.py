@@ -85,6 +85,9 @@ def test_the_seat_only_model_has_its_helper_too(tmp_path):
     assert (run["hits"], run["misses"]) == (1, 0)
 
 
+# slow: a cold compile of the vectorised kernel (25-31 s on 2 cores); the helper's shell loaded by the
+# user's process is checked by the first test above
+@pytest.mark.slow
 @needs_two_cpus
 def test_a_vector_env_loads_the_shell_the_helper_compiled(tmp_path):
     """The vectorised truck kernel calls the shell with the helper's argument types, so a vector

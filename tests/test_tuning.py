@@ -69,12 +69,13 @@ def test_the_untuned_reference_s_objective_is_one():
     assert other["score"] != 1.0 and not other["failed"]
 
 
-@pytest.mark.slow
-def test_a_tuning_run_writes_its_best_configuration(tmp_path):
+def test_a_tuning_run_shows_each_trial_as_it_ends_and_writes_its_best_configuration(tmp_path, capsys):
     pytest.importorskip("ray")
     kw = {"episode_duration": 2.0, "t_reach": 0.5}
-    best = tuning.tune_policy("skyhook", "TruckSeat", 3, num_cpus=2, env_kwargs=kw, out=tmp_path, progress=False)
-    assert len(best["rows"]) == 3
+    best = tuning.tune_policy("skyhook", "TruckSeat", 2, num_cpus=1, env_kwargs=kw, out=tmp_path, progress=True)
+    err = capsys.readouterr().err
+    assert all(f"[tune] skyhook on TruckSeat: trial {k}/2 score " in err for k in (1, 2))
+    assert len(best["rows"]) == 2
     # the defaults are a candidate beside the trials: the better on validation is kept
     top = max(r["score"] for r in best["rows"])
     assert best["validation_score"] == max(top, best["default"]["score"])
@@ -83,23 +84,11 @@ def test_a_tuning_run_writes_its_best_configuration(tmp_path):
     lo, hi = tuning.SEARCH_SPACES["skyhook"]["natural_frequency_hz"]
     chosen = best["config"] or best["search_best"]["config"]
     assert lo <= chosen["natural_frequency_hz"] <= hi
-    assert json.loads((tmp_path / tuning.TUNED).read_text())["TruckSeat"]["skyhook"]["split"] == "validation"
-    # run again on the same OUT, budget and space: the entry is kept, nothing is tuned again
-    again = tuning.tune_policy("skyhook", "TruckSeat", 3, num_cpus=2, env_kwargs=kw, out=tmp_path, progress=False)
-    assert again == json.loads(json.dumps(best, default=float))
-
-
-def test_a_tuning_run_shows_each_trial_as_it_ends(tmp_path, capsys):
-    pytest.importorskip("ray")
-    kw = {"episode_duration": 2.0, "t_reach": 0.5}
-    best = tuning.tune_policy("skyhook", "TruckSeat", 2, num_cpus=1, env_kwargs=kw, out=tmp_path, progress=True)
-    err = capsys.readouterr().err
-    assert "[tune] skyhook on TruckSeat: trial 1/2 score " in err and "[tune] skyhook on TruckSeat: trial 2/2 score " in err
-    assert len(best["rows"]) == 2 and json.loads((tmp_path / tuning.TUNED).read_text())["TruckSeat"]["skyhook"] == \
-        json.loads(json.dumps(best, default=float))
-    # the same OUT, budget and space again: the entry is kept and said to be, nothing runs
+    written = json.loads((tmp_path / tuning.TUNED).read_text())["TruckSeat"]["skyhook"]
+    assert written == json.loads(json.dumps(best, default=float)) and written["split"] == "validation"
+    # run again on the same OUT, budget and space: the entry is kept and said to be, nothing is tuned again
     again = tuning.tune_policy("skyhook", "TruckSeat", 2, num_cpus=1, env_kwargs=kw, out=tmp_path, progress=True)
-    assert again == json.loads(json.dumps(best, default=float))
+    assert again == written
     assert "searched already in" in capsys.readouterr().err
 
 
