@@ -37,6 +37,27 @@ def test_a_bad_learner_space_is_refused_naming_it(space, error):
         tuning.check_space("sac", space)
 
 
+def _declared(policy):
+    return {k: list(v) for k, v in {**tuning.SEARCH_SPACES, **tuning.LEARNER_SPACES}[policy].items()}
+
+
+def test_a_space_file_gives_ranges_and_choices_and_a_bad_one_is_refused_naming_it(tmp_path, capsys):
+    good = tmp_path / "space.yaml"
+    good.write_text("algo_kwargs.learning_rate: {low: 3.0e-5, high: 3.0e-3}\ndecimation: [1, 2, 5, 10, 20]\n")
+    space = tuning.load_space(good)
+    assert space == {"algo_kwargs.learning_rate": (3e-5, 3e-3), "decimation": [1, 2, 5, 10, 20]}
+    assert tuning.check_space("ppo", space) == space
+    for text, error in (("decimation: 5\n", r"decimation must be \{low: a, high: b\}"),
+                        ("[1, 2]\n", "expected a mapping"), ("gamma: {low: 0.9}\n", "gamma must be")):
+        (tmp_path / "bad.yaml").write_text(text)
+        with pytest.raises(ValueError, match=error):
+            tuning.load_space(tmp_path / "bad.yaml")
+    (tmp_path / "bad.yaml").write_text("algo_kwargs.learning_rat: {low: 1.0e-4, high: 1.0e-3}\n")
+    assert tuning.main(["--policy", "ppo", "--space", str(tmp_path / "bad.yaml"), "--out", str(tmp_path / "o")]) == 2
+    assert "'algo_kwargs.learning_rat' is not a key of its training config" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
 def test_a_learner_tuning_needs_somewhere_to_train():
     with pytest.raises(ValueError, match="give out="):
         tuning.tune_policy("ppo", "PaperSeat", 1)
@@ -101,7 +122,7 @@ def test_a_tuned_reference_is_its_base_with_the_shipped_options(tmp_path, monkey
     out = tmp_path / "runs"
     out.mkdir()
     entry = {"config": {"lam": 30.0, "eta": 0.05, "alpha_fraction": 0.3}, "validation_score": 1.01, "trials": 2,
-             "space": {}, "rows": [], "split": "validation", "protocol_version": 2,
+             "space": _declared("smc_qft"), "rows": [], "split": "validation", "protocol_version": 2,
              "default": {"score": 1.0, "failed": False}, "chosen": "search", "search": "tpe"}
     (out / tuning.TUNED).write_text(json.dumps({"TruckSeat": {"smc_qft": entry}}))
     monkeypatch.setattr(baselines, "TUNED_PATH", tmp_path / "tuned.json")
@@ -139,10 +160,16 @@ def test_a_learner_s_choice_ships_for_the_sweeps_and_a_sweep_entry_trains_it(tmp
     out = tmp_path / "runs"
     out.mkdir()
     entry = {"config": {"algo_kwargs.learning_rate": 1e-4, "decimation": 5}, "validation_score": 0.4, "trials": 2,
-             "space": {}, "rows": [], "split": "validation", "protocol_version": 2,
+             "space": _declared("ppo"), "rows": [], "split": "validation", "protocol_version": 2,
              "default": {"score": 0.3, "failed": False}, "chosen": "search", "search": "tpe"}
     (out / tuning.TUNED).write_text(json.dumps({"PaperSeat": {"ppo": entry}}))
     refs, learners = tmp_path / "refs.json", tmp_path / "learners.json"
+    compared = {**entry, "space": {**entry["space"], "decimation": [1, 2, 5, 10]}}  # a comparison's narrower range
+    (out / tuning.TUNED).write_text(json.dumps({"PaperSeat": {"ppo": compared}}))
+    with pytest.raises(ValueError, match="ppo on PaperSeat was searched in another space than its declared one"):
+        tuning.ship(out, dest=refs, learner_dest=learners)
+    assert not learners.exists()
+    (out / tuning.TUNED).write_text(json.dumps({"PaperSeat": {"ppo": entry}}))
     assert tuning.ship(out, dest=refs, learner_dest=learners) == [learners] and not refs.exists()
     shipped = json.loads(learners.read_text())
     assert shipped["split"] == "validation" and shipped["tasks"]["PaperSeat"]["ppo"]["config"] == entry["config"]
@@ -279,6 +306,37 @@ def test_every_shipped_choice_was_searched_in_its_declared_space_and_its_edges_a
         edges = [k for k, v in entry["config"].items() if tuning.at_edge(policy, k, v)]
         shown = table[(task, f"`{policy}_tuned`" if policy in tuning.SEARCH_SPACES else f"`{policy}`")]
         assert all(k in shown for k in edges) and (edges or shown == "—"), (task, policy, shown)
+
+
+def test_every_kept_unfinished_tuning_trial_is_the_declared_search_s_at_this_protocol():
+    """docs/results/tuning/<method>/ keeps an unfinished learner tuning across machines
+    (docs/protocol.md): each recorded trial is the method's, at the tuning budget and protocol, on
+    the official episodes, its digest that of its overrides, and each searched value in the
+    method's declared space (or the folder's space.yaml, a comparison of ranges); nothing but the
+    space, the run schedule and the held spans is set."""
+    from train import protocol
+    from train.choices import config_hash
+
+    kept = sorted((Path(__file__).resolve().parent.parent / "docs" / "results" / "tuning").glob("*/" + tuning.TRIAL_RESULTS))
+    assert kept
+    fixed = {*protocol.run_schedule(1), *protocol.EXPERIENCE_SPANS}
+    for path in kept:
+        rows = [json.loads(line) for line in path.read_text().splitlines()]
+        policy = rows[0]["key"]["policy"]  # a folder with a space.yaml compares another space of its method
+        own = path.parent / "space.yaml"
+        assert path.parent.name == policy or own.is_file(), path
+        space = tuning.check_space(policy, tuning.load_space(own)) if own.is_file() else tuning.LEARNER_SPACES[policy]
+        assert rows and tuning.recorded_trials(path.parent).keys() == {tuning._trial_key(r["key"]) for r in rows}
+        for row in rows:
+            key, over = row["key"], row["overrides"]
+            assert (key["policy"], key["protocol_version"], key["env_kwargs"]) == (policy, protocol.PROTOCOL_VERSION, {})
+            assert key["budget_seconds"] == tuning.benchmark.budget_seconds(tuning.LEARNER_TIER)
+            assert key["digest"] == config_hash(over) and set(over) <= set(space) | fixed, (path, over)
+            for name, value in over.items():
+                spec = space.get(name)
+                assert spec is None or (value in spec if isinstance(spec, list) else spec[0] <= value <= spec[1]), \
+                    (path, name, value)
+            assert {"score", "failed", *tuning.TRIAL_COST} <= set(row["result"]), path
 
 
 def _entry(rows, default, **extra):

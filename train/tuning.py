@@ -40,7 +40,7 @@ from seat_env.wrappers import PRESSURE_BANDWIDTH
 from . import protocol
 from .training import RUN_EXPERIENCE
 
-__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "validation_score",
+__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "load_space", "validation_score",
            "tune_policy", "ship", "main"]
 
 #: Log-uniform ``(low, high)`` ranges of each method's constructor options: each spans the
@@ -204,6 +204,30 @@ def check_space(policy: str, space: Mapping[str, Any] | None = None) -> dict[str
             raise ValueError(f"search space of {policy!r}: {unknown} are not options of its constructor "
                              f"(options: {sorted(_options(policy))})")
     return {k: list(v) if isinstance(v, list) else (float(v[0]), float(v[1])) for k, v in space.items()}
+
+
+def load_space(path: str | Path) -> dict[str, Any]:
+    """A search space from a YAML (or JSON) file: each key a ``{low: a, high: b}`` log-uniform
+    range or a list of choices, as :func:`check_space` then takes them (``ValueError`` naming the
+    file and key otherwise)."""
+    import yaml
+
+    try:
+        raw = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise ValueError(f"--space {path}: {exc}") from None
+    if not isinstance(raw, Mapping) or not raw:
+        raise ValueError(f"--space {path}: expected a mapping of keys to ranges or choices, got {raw!r}")
+    space: dict[str, Any] = {}
+    for key, spec in raw.items():
+        if isinstance(spec, Mapping) and set(spec) == {"low", "high"}:
+            space[str(key)] = (spec["low"], spec["high"])
+        elif isinstance(spec, list):
+            space[str(key)] = spec
+        else:
+            raise ValueError(f"--space {path}: {key} must be {{low: a, high: b}} (log-uniform) or a list of "
+                             f"choices, got {spec!r}")
+    return space
 
 
 def _searcher(seed: int, num_cpus: int | None = None) -> Any:
@@ -545,6 +569,11 @@ def ship(out: str | Path, dest: str | Path | None = None, learner_dest: str | Pa
                                                          f"outscored a finished one)"
                 raise ValueError(f"{src}: {policy} on {task} {why} (tuned by an older train.tuning: run "
                                  f"python -m train.tuning --policy {policy} --out {out} again)")
+            declared = {**SEARCH_SPACES, **LEARNER_SPACES}.get(policy, {})
+            if entry["space"] != {k: list(v) for k, v in declared.items()}:
+                raise ValueError(f"{src}: {policy} on {task} was searched in another space than its declared one "
+                                 f"(train.tuning's SEARCH_SPACES / LEARNER_SPACES, {dict(declared)}): a comparison "
+                                 f"of ranges, not shipped")
             into = learners if policy in LEARNER_SPACES else refs
             into.setdefault(task, {})[policy] = {k: entry[k] for k in (*keys, "search_seed", "ranking") if k in entry}
     written = []
@@ -568,13 +597,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=TUNING_TRIALS)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--num-cpus", type=int, default=None)
+    ap.add_argument("--space", metavar="FILE",
+                    help="search this space instead of the declared one (YAML/JSON: key -> {low, high} for a "
+                         "log-uniform range or a list of choices), to compare ranges; not shipped")
     ap.add_argument("--out", required=True, metavar="DIR")
     args = ap.parse_args(argv)
     if args.policy is None and not args.ship:
         ap.error("give --policy (and/or --ship)")
     try:
+        space = None if args.space is None else load_space(args.space)
         for task in args.tasks if args.policy else ():
-            tune_policy(args.policy, task, args.trials, seed=args.seed, num_cpus=args.num_cpus, out=args.out)
+            tune_policy(args.policy, task, args.trials, seed=args.seed, num_cpus=args.num_cpus, out=args.out,
+                        space=space)
         if args.ship:
             for path in ship(args.out):
                 print(f"[tune] shipped {path}", file=sys.stderr)
