@@ -58,6 +58,17 @@ def test_a_space_file_gives_ranges_and_choices_and_a_bad_one_is_refused_naming_i
     assert not (tmp_path / "o").exists()
 
 
+def test_every_from_scratch_learner_searches_the_references_force_interface_beside_its_own():
+    """The action interface the references command through is on offer to every learner trained
+    from scratch, as a searched choice; a residual corrects a spool command, so it has none (and
+    the training config refuses the two together)."""
+    for policy, space in tuning.LEARNER_SPACES.items():
+        residual = policy.endswith("_residual")
+        assert space.get("interface.type") == (None if residual else ["native", "force"]), policy
+    with pytest.raises(ValueError, match="interface.type 'force' with residual.enabled"):
+        tuning.check_space("ppo_residual", {**tuning.LEARNER_SPACES["ppo_residual"], "interface.type": ["force"]})
+
+
 def test_a_learner_tuning_needs_somewhere_to_train():
     with pytest.raises(ValueError, match="give out="):
         tuning.tune_policy("ppo", "PaperSeat", 1)
@@ -332,6 +343,7 @@ def test_every_kept_unfinished_tuning_trial_is_the_declared_search_s_at_this_pro
             assert (key["policy"], key["protocol_version"], key["env_kwargs"]) == (policy, protocol.PROTOCOL_VERSION, {})
             assert key["budget_seconds"] == tuning.benchmark.budget_seconds(tuning.LEARNER_TIER)
             assert key["digest"] == config_hash(over) and set(over) <= set(space) | fixed, (path, over)
+            assert set(space) <= set(over) or not set(space) & set(over), (path, over)  # a trial, or the defaults
             for name, value in over.items():
                 spec = space.get(name)
                 assert spec is None or (value in spec if isinstance(spec, list) else spec[0] <= value <= spec[1]), \

@@ -40,7 +40,7 @@ from seat_env.wrappers import PRESSURE_BANDWIDTH
 from . import protocol
 from .training import RUN_EXPERIENCE
 
-__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "load_space", "validation_score",
+__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "ACTION_INTERFACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "load_space", "validation_score",
            "tune_policy", "ship", "main"]
 
 #: Log-uniform ``(low, high)`` ranges of each method's constructor options: each spans the
@@ -93,6 +93,14 @@ LEARNER_SPACES.update({f"sbx_{name}": LEARNER_SPACES[name] for name in ("sac", "
 LEARNER_SPACES.update({f"{name}_residual": {**LEARNER_SPACES[name], "residual.scale": (0.02, 0.8),
                                             "zero_init": [False, True], "residual.obs_baseline_action": [False, True]}
                        for name in ("ppo", "sbx_sac")})
+#: The action interfaces on offer to a from-scratch learner, searched as a choice of each: its
+#: task's own spool command, or the force command the references give (training config
+#: ``interface.type: force``: ``baselines/force_loop.py``'s nominal inner loop turning it into a
+#: spool command every 1 ms within the held decision). A residual corrects its baseline's spool
+#: command, so it has no such choice.
+ACTION_INTERFACES = ["native", "force"]
+for _name in ("ppo", "sac", "td3", "sbx_sac", "sbx_td3"):
+    LEARNER_SPACES[_name] = {**LEARNER_SPACES[_name], "interface.type": ACTION_INTERFACES}
 #: The budget of every learner's tuning trial (``seat_env.benchmark.BUDGETS``: simulated seconds).
 LEARNER_TIER = "short"
 #: The training seed of every tuning trial (the protocol's results train on seeds 0-9 afresh).

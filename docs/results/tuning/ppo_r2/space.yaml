@@ -5,3 +5,4 @@ algo_kwargs.learning_rate: {low: 3.0e-5, high: 3.0e-3}
 algo_kwargs.gamma: [0.98, 0.99, 0.995, 0.999]
 decimation: [1, 2, 5, 10, 20]
 policy_kwargs.log_std_init: [-3.0, -2.0, -1.0]
+interface.type: [native, force]   # as in the declared space: the comparison differs only in the ranges above
