@@ -195,6 +195,7 @@ def test_a_learner_s_choice_ships_for_the_sweeps_and_a_sweep_entry_trains_it(tmp
 def test_a_learner_tuning_trains_each_trial_and_a_sweep_entry_takes_its_choice(tmp_path):
     pytest.importorskip("ray")
     from train import sweep
+    from train.training import source_revision
 
     kw = {"episode_duration": 0.5, "t_reach": 0.25}
     small = {"num_envs": 4, "env_kwargs.episode_duration": 0.5, "algo_kwargs.n_steps": 250,
@@ -208,6 +209,7 @@ def test_a_learner_tuning_trains_each_trial_and_a_sweep_entry_takes_its_choice(t
     for cand in (*best["rows"], best["default"]):  # what each trial cost: 1 s at 1 kHz, 4 PPO updates of 1 epoch
         assert cand["decisions"] == 1000 and cand["simulated_seconds"] == pytest.approx(1.0, rel=1e-12)
         assert cand["gradient_steps"] == 4 and cand["wall_time_s"] > 0
+        assert cand["source"] == source_revision()  # the commit each trial trained on, as a sweep's lines record
     # another machine with the trial results alone (no models, no tuned.json) replays the same search, training nothing
     moved = tmp_path / "moved"
     moved.mkdir()

@@ -40,7 +40,7 @@ from seat_env.wrappers import PRESSURE_BANDWIDTH
 from . import protocol
 from .training import RUN_EXPERIENCE
 
-__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "ACTION_INTERFACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "load_space", "validation_score",
+__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "TRIAL_FACTS", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "ACTION_INTERFACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "load_space", "validation_score",
            "tune_policy", "ship", "main"]
 
 #: Log-uniform ``(low, high)`` ranges of each method's constructor options: each spans the
@@ -280,7 +280,7 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     under the trial's (smoke runs: short episodes, few envs)."""
     from .choices import config_hash
     from .sweep import _training_config, protocol_run
-    from .training import prune_finished, run_record, train
+    from .training import prune_finished, run_record, source_revision, train
 
     seconds = benchmark.budget_seconds(LEARNER_TIER) if budget_seconds is None else float(budget_seconds)
     algo, cfg, overrides = _training_config({"name": policy}, task, {**dict(train_set or {}), **dict(config)})
@@ -297,7 +297,7 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     prune_finished(run_dir, keep_checkpoints=False)  # a trial is never trained further
     recs = protocol.evaluate_task(task, f"sb3:{best}", TUNING_SPLIT, algo=algo.upper(), policy_name=str(run_dir),
                                   env_kwargs=env_kwargs)
-    result = {**protocol.score_cells(task, recs, *anchors), **_cost(run_record(best))}
+    result = {**protocol.score_cells(task, recs, *anchors), **_cost(run_record(best)), "source": source_revision()}
     _record_trial(out, key, overrides, result)
     return result
 
@@ -332,11 +332,9 @@ def _record_trial(out: str | Path, key: Mapping[str, Any], overrides: Mapping[st
                   result: Mapping[str, Any]) -> None:
     """Append one trial's line to ``OUT/trial_results.jsonl`` (one write, under the file's lock)."""
     from .atomic import locked
-    from .training import source_revision
 
     path = Path(out) / TRIAL_RESULTS
-    row = {"key": dict(key), "overrides": dict(overrides), "source": source_revision(),
-           "result": json.loads(json.dumps(result, default=_plain))}
+    row = {"key": dict(key), "overrides": dict(overrides), "result": json.loads(json.dumps(result, default=_plain))}
     with locked(path.with_name(f".{TRIAL_RESULTS}.lock")):
         with open(path, "a+", encoding="utf-8") as fh:
             cut = fh.tell() > 0 and (fh.seek(fh.tell() - 1), fh.read(1))[1] != "\n"  # a crash's unfinished line
@@ -491,10 +489,14 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
 #: What a learner's trial cost, recorded beside its score: its run's experience and training wall
 #: time (s); a reference's trial trains nothing and records none of it.
 TRIAL_COST = (*RUN_EXPERIENCE, "wall_time_s")
+#: What ``tuned.json``'s rows record of a learner's trial beside its score: its cost and the git
+#: commit it trained on (``source``, ``train.training.source_revision``), as a sweep's lines do: a
+#: tuning resumed across stops replays trials of earlier commits.
+TRIAL_FACTS = (*TRIAL_COST, "source")
 
 
 def _cost(result: Mapping[str, Any]) -> dict[str, Any]:
-    return {k: result[k] for k in TRIAL_COST if k in result}
+    return {k: result[k] for k in TRIAL_FACTS if k in result}
 
 
 def _progress(what: str, total: int) -> Any:
