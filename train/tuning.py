@@ -17,9 +17,10 @@ writes ``OUT/tuned.json`` (``{task: {policy: {"config", "validation_score", "tri
 "rows", ...}}}``), merging into what is there, one task at a time, atomically; run again, it
 keeps the tasks already tuned with the same budget, space and search and tunes the rest
 (resume), replaying a learner's finished trials from ``OUT/trial_results.jsonl``
-(:data:`TRIAL_RESULTS`): those two small files carry a tuning to another machine. ``--ship`` copies a reference's entries into the file the ``<name>_tuned`` references
-read (``baselines.make("smc_qft_tuned", env)``) and a learner's into
-:data:`LEARNERS_TUNED_PATH`, which a sweep entry's ``tuned:`` names.
+(:data:`TRIAL_RESULTS`): those two small files carry a tuning to another machine. ``--ship``
+copies a reference's entries into the file the ``<name>_tuned`` references read
+(``baselines.make("smc_qft_tuned", env)``) and a learner's into :data:`LEARNERS_TUNED_PATH`,
+which a sweep entry's ``tuned:`` names.
 """
 
 from __future__ import annotations
@@ -297,7 +298,7 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     prune_finished(run_dir, keep_checkpoints=False)  # a trial is never trained further
     recs = protocol.evaluate_task(task, f"sb3:{best}", TUNING_SPLIT, algo=algo.upper(), policy_name=str(run_dir),
                                   env_kwargs=env_kwargs)
-    result = {**protocol.score_cells(task, recs, *anchors), **_cost(run_record(best)), "source": source_revision()}
+    result = {**protocol.score_cells(task, recs, *anchors), **_facts(run_record(best)), "source": source_revision()}
     _record_trial(out, key, overrides, result)
     return result
 
@@ -446,7 +447,7 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
             def trainable(config: dict) -> None:
                 sc = objective(config)
                 tune.report({"objective": search_objective(sc), "score": float(sc["score"]),
-                             "failed": bool(sc["failed"]), **_cost(sc)})
+                             "failed": bool(sc["failed"]), **_facts(sc)})
 
             tuner = tune.Tuner(
                 tune.with_resources(trainable, {"cpu": 1}),
@@ -459,7 +460,7 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
         finally:
             if started:
                 ray.shutdown()
-        rows = sorted(({"config": r.config, "score": r.metrics["score"], "failed": r.metrics["failed"], **_cost(r.metrics)}
+        rows = sorted(({"config": r.config, "score": r.metrics["score"], "failed": r.metrics["failed"], **_facts(r.metrics)}
                        for r in grid if r.metrics and "score" in r.metrics), key=rank_key, reverse=True)
         if not rows:
             raise RuntimeError(f"{policy} on {name}: no tuning trial reported a score")
@@ -472,7 +473,7 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
         # the method as shipped is a candidate beside the trials: a search that finds nothing
         # better on validation keeps it (every method alike: a reference's defaults, a learner's config)
         sc = objective({})
-        best["default"] = {"score": float(sc["score"]), "failed": bool(sc["failed"]), **_cost(sc)}
+        best["default"] = {"score": float(sc["score"]), "failed": bool(sc["failed"]), **_facts(sc)}
         search = {"config": best["config"], "validation_score": best["validation_score"]}
         if rank_key(best["default"]) >= rank_key(best["rows"][0]):
             best.update(config={}, validation_score=best["default"]["score"], chosen="default", search_best=search)
@@ -495,7 +496,7 @@ TRIAL_COST = (*RUN_EXPERIENCE, "wall_time_s")
 TRIAL_FACTS = (*TRIAL_COST, "source")
 
 
-def _cost(result: Mapping[str, Any]) -> dict[str, Any]:
+def _facts(result: Mapping[str, Any]) -> dict[str, Any]:
     return {k: result[k] for k in TRIAL_FACTS if k in result}
 
 
