@@ -39,7 +39,7 @@ from seat_env.benchmark import rank_key
 from seat_env.wrappers import PRESSURE_BANDWIDTH
 
 from . import protocol
-from .training import RUN_EXPERIENCE
+from .training import RUN_EXPERIENCE, source_revision
 
 __all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "TRIAL_FACTS", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "ACTION_INTERFACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "load_space", "validation_score",
            "tune_policy", "ship", "main"]
@@ -271,17 +271,18 @@ def validation_score(policy: str, task: str, config: Mapping[str, Any], anchors:
 def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], anchors: tuple[Any, Any],
                              out: str | Path, env_kwargs: Mapping[str, Any] | None = None,
                              train_set: Mapping[str, Any] | None = None,
-                             budget_seconds: float | None = None) -> dict[str, Any]:
+                             budget_seconds: float | None = None, source: str | None = None) -> dict[str, Any]:
     """Train learner ``policy`` (a sweep's learning name: ``ppo``, ``sac_residual``, …) with
     ``config`` over its shipped config for :data:`LEARNER_TIER`'s simulated seconds (or
     ``budget_seconds``) at :data:`TUNING_SEED`, in ``OUT/trials/<task>/<policy>/<digest>`` (a rerun
     resumes it), and score its best model on ``task``'s validation cells against ``anchors``: the
     score's keys and what the trial cost (:data:`TRIAL_COST`), recorded in ``OUT``'s
-    :data:`TRIAL_RESULTS` (a trial recorded there is not run again). ``train_set``: fixed overrides
-    under the trial's (smoke runs: short episodes, few envs)."""
+    :data:`TRIAL_RESULTS` (a trial recorded there is not run again) with ``source``, the commit of
+    the code that runs it (default: the checkout's when the trial starts). ``train_set``: fixed
+    overrides under the trial's (smoke runs: short episodes, few envs)."""
     from .choices import config_hash
     from .sweep import _training_config, protocol_run
-    from .training import prune_finished, run_record, source_revision, train
+    from .training import prune_finished, run_record, train
 
     seconds = benchmark.budget_seconds(LEARNER_TIER) if budget_seconds is None else float(budget_seconds)
     algo, cfg, overrides = _training_config({"name": policy}, task, {**dict(train_set or {}), **dict(config)})
@@ -293,12 +294,13 @@ def learner_validation_score(policy: str, task: str, config: Mapping[str, Any], 
     done = recorded_trials(out).get(_trial_key(key))
     if done is not None:  # scored before, on this or another machine: not trained again
         return done
+    source = source_revision() if source is None else source
     best = train(algo, protocol.task_id(task), cfg, seed=TUNING_SEED, simulated_seconds=seconds, out_dir=run_dir,
                  overrides=overrides, progress=False, verbose=0)
     prune_finished(run_dir, keep_checkpoints=False)  # a trial is never trained further
     recs = protocol.evaluate_task(task, f"sb3:{best}", TUNING_SPLIT, algo=algo.upper(), policy_name=str(run_dir),
                                   env_kwargs=env_kwargs)
-    result = {**protocol.score_cells(task, recs, *anchors), **_facts(run_record(best)), "source": source_revision()}
+    result = {**protocol.score_cells(task, recs, *anchors), **_facts(run_record(best)), "source": source}
     _record_trial(out, key, overrides, result)
     return result
 
@@ -422,13 +424,16 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
         return memo["anchors"]
 
     root = None if out is None else str(Path(out).resolve())
+    # the commit of the code this tuning loaded (a later edit of the checkout does not change what runs)
+    source = source_revision() if learner else None
 
     def objective(config: Mapping[str, Any]) -> dict[str, Any]:
         if learner:
             import torch
 
             torch.set_num_threads(1)
-            return learner_validation_score(policy, name, config, anchors(), root, env_kwargs, train_set, budget_seconds)
+            return learner_validation_score(policy, name, config, anchors(), root, env_kwargs, train_set, budget_seconds,
+                                            source)
         return validation_score(policy, name, config, anchors(), env_kwargs)
 
     best = _finished(out, name, policy, trials, checked)
