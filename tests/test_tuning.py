@@ -351,6 +351,13 @@ def test_every_kept_unfinished_tuning_trial_is_the_declared_search_s_at_this_pro
                 assert spec is None or (value in spec if isinstance(spec, list) else spec[0] <= value <= spec[1]), \
                     (path, name, value)
             assert {"score", "failed", *tuning.TRIAL_COST} <= set(row["result"]), path
+        # a task done: its entry is the search of this space, its rows and defaults the recorded trials
+        scored = {r["result"]["score"] for r in rows}
+        tuned = path.with_name(tuning.TUNED)
+        for task, per in json.loads(tuned.read_text()).items() if tuned.is_file() else ():
+            entry = per[policy]
+            assert entry["space"] == {k: list(v) for k, v in space.items()} and entry["trials"] == tuning.TUNING_TRIALS
+            assert all(c["score"] in scored for c in (*entry["rows"], entry["default"])), (path, task)
 
 
 def _entry(rows, default, **extra):
