@@ -63,3 +63,12 @@ def test_vector_reset_seat_accel_matches_the_model(law):
     x_h, xdot_h = env.config.initial_state
     want = [_eq34_accel(seat, x_h, xdot_h, x_s[0, i], xdot_s[0, i], law == "nonlinear") for i in range(2)]
     np.testing.assert_allclose(info["seat_accel"], want, rtol=1e-12)
+
+
+def test_a_dotted_key_is_looked_up_through_nested_mappings():
+    from train.overrides import lookup
+
+    cfg = {"algo_kwargs": {"learning_starts": 5000, "gamma": None}, "decimation": 5}
+    assert lookup(cfg, "algo_kwargs.learning_starts") == 5000 and lookup(cfg, "decimation") == 5
+    assert lookup(cfg, "algo_kwargs.gamma", "unset") is None  # a key set to None is set
+    assert lookup(cfg, "algo_kwargs.tau", "unset") == "unset" and lookup(cfg, "decimation.k") is None

@@ -18,7 +18,7 @@ import copy
 import re
 from typing import Any, Mapping, Sequence
 
-__all__ = ["parse_value", "parse_overrides", "apply_overrides", "parse_set"]
+__all__ = ["parse_value", "parse_overrides", "apply_overrides", "lookup", "parse_set"]
 
 _EXPONENT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
 
@@ -69,6 +69,17 @@ def apply_overrides(config: Mapping[str, Any], overrides: Sequence[str] | Mappin
             node = node[p]
         node[parts[-1]] = val
     return out
+
+
+def lookup(config: Mapping[str, Any], key: str, default: Any = None) -> Any:
+    """The value at dotted ``key`` of a nested ``config`` (``"algo_kwargs.gamma"``), or ``default``
+    where a part of the path is missing or not a mapping."""
+    node: Any = config
+    for part in key.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return default
+        node = node[part]
+    return node
 
 
 def parse_set(items: Sequence[str] | None) -> dict[str, Any]:

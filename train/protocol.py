@@ -78,13 +78,13 @@ def held_spans(config: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[
     run = overrides.get("decimation", base)
     if not all(isinstance(d, int) and not isinstance(d, bool) and d >= 1 for d in (base, run)) or run == base:
         return {}
+    from .overrides import lookup
+
     held = {}
     for key in EXPERIENCE_SPANS:
-        node: Any = config
-        for part in key.split("."):
-            node = node.get(part) if isinstance(node, Mapping) else None
-        if key not in overrides and isinstance(node, int) and not isinstance(node, bool):
-            held[key] = max(1, round(node * base / run))
+        span = lookup(config, key)
+        if key not in overrides and isinstance(span, int) and not isinstance(span, bool):
+            held[key] = max(1, round(span * base / run))
     return held
 
 

@@ -165,6 +165,7 @@ def _learner_keys_ok(policy: str, space: Mapping[str, Any], task: str = "TruckSe
     """Every key of a learner's space is a key of its training config (or an argument of its SB3
     algorithm), and each end of a range and each choice passes the training config's checks
     (``ValueError`` naming the key otherwise)."""
+    from .overrides import lookup
     from .sweep import _training_config
     from .training import _algo_class, _run_config
 
@@ -174,10 +175,7 @@ def _learner_keys_ok(policy: str, space: Mapping[str, Any], task: str = "TruckSe
     algo_args = set(inspect.signature(_algo_class(algo).__init__).parameters)
     for key, spec in space.items():
         head, _, arg = key.partition(".")
-        node: Any = merged
-        for part in key.split("."):
-            node = node.get(part, _MISSING) if isinstance(node, Mapping) else _MISSING
-        if node is _MISSING and not (head == "algo_kwargs" and arg in algo_args):  # an SB3 default counts
+        if lookup(merged, key, _MISSING) is _MISSING and not (head == "algo_kwargs" and arg in algo_args):  # an SB3 default counts
             raise ValueError(f"search space of {policy!r}: {key!r} is not a key of its training config")
         for value in (spec if isinstance(spec, list) else list(spec)):
             try:
