@@ -38,7 +38,7 @@ def test_a_bad_learner_space_is_refused_naming_it(space, error):
 
 
 def _declared(policy):
-    return {k: list(v) for k, v in {**tuning.SEARCH_SPACES, **tuning.LEARNER_SPACES}[policy].items()}
+    return tuning.recorded_space({**tuning.SEARCH_SPACES, **tuning.LEARNER_SPACES}[policy])
 
 
 def test_a_space_file_gives_ranges_and_choices_and_a_bad_one_is_refused_naming_it(tmp_path, capsys):
@@ -312,7 +312,7 @@ def test_every_shipped_choice_was_searched_in_its_declared_space_and_its_edges_a
     table = {(cells[0], cells[1]): cells[3] for cells in (row.strip("| ").split(" | ") for row in lines)}
     for name, task, policy, entry in choices:
         declared = {**tuning.SEARCH_SPACES, **tuning.LEARNER_SPACES}[policy]
-        assert entry["space"] == {k: list(v) for k, v in declared.items()}, (name, task, policy)
+        assert entry["space"] == tuning.recorded_space(declared), (name, task, policy)
         assert len(entry["rows"]) == entry["trials"] == tuning.TUNING_TRIALS
         assert entry["search"] == tuning.TUNING_SEARCH, (name, task, policy)
         assert tuning.ranked_alike(entry), (name, task, policy)  # no failed trial outranked a finished one
@@ -356,7 +356,7 @@ def test_every_kept_unfinished_tuning_trial_is_the_declared_search_s_at_this_pro
         tuned = path.with_name(tuning.TUNED)
         for task, per in json.loads(tuned.read_text()).items() if tuned.is_file() else ():
             entry = per[policy]
-            assert entry["space"] == {k: list(v) for k, v in space.items()} and entry["trials"] == tuning.TUNING_TRIALS
+            assert entry["space"] == tuning.recorded_space(space) and entry["trials"] == tuning.TUNING_TRIALS
             assert all(c["score"] in scored for c in (*entry["rows"], entry["default"])), (path, task)
 
 
@@ -384,7 +384,7 @@ def test_a_failed_trial_ranks_below_every_finished_one():
 
 
 def test_an_entry_searched_with_failures_ranked_above_finished_trials_is_searched_again_and_not_shipped(tmp_path):
-    space = {k: list(v) for k, v in tuning.SEARCH_SPACES["skyhook"].items()}
+    space = tuning.recorded_space(tuning.SEARCH_SPACES["skyhook"])
     base = {"config": {}, "validation_score": 0.0, "trials": 2, "space": space, "chosen": "default", "split": "validation",
             "protocol_version": tuning.protocol.PROTOCOL_VERSION, "search": tuning.TUNING_SEARCH}
     stale = {**base, **_entry([(-0.3, False), (0.0, True)], (0.0, True))}

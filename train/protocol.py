@@ -33,6 +33,8 @@ from seat_env.benchmark import (BUDGETS, DEGRADATION_FLOOR, EPISODES, IMPROVEMEN
                                 VALIDATION_SEAT_MASSES, anchors_path, cell_means, cells, score_cells, score_replicates, seeds, task_id,
                                 task_name, task_score)
 
+from .overrides import lookup
+
 __all__ = ["OFFICIAL_TASKS", "TASK_IDS", "REFERENCE", "SCORE_METRICS", "IMPROVEMENT_CAP", "DEGRADATION_FLOOR",
            "SEAT_MASSES", "VALIDATION_SEAT_MASSES", "SPLIT_SEAT_MASSES", "EPISODES", "SPLITS", "SEED_BASE",
            "TRAINING_SEEDS", "BUDGETS", "N_BOOTSTRAP", "EVALUATIONS_PER_RUN", "run_schedule", "EXPERIENCE_SPANS", "held_spans",
@@ -78,8 +80,6 @@ def held_spans(config: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[
     run = overrides.get("decimation", base)
     if not all(isinstance(d, int) and not isinstance(d, bool) and d >= 1 for d in (base, run)) or run == base:
         return {}
-    from .overrides import lookup
-
     held = {}
     for key in EXPERIENCE_SPANS:
         span = lookup(config, key)

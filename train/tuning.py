@@ -41,7 +41,7 @@ from seat_env.wrappers import PRESSURE_BANDWIDTH
 from . import protocol
 from .training import RUN_EXPERIENCE, source_revision
 
-__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "TRIAL_FACTS", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "ACTION_INTERFACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "load_space", "validation_score",
+__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "TRIAL_FACTS", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "ACTION_INTERFACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "recorded_space", "load_space", "validation_score",
            "tune_policy", "ship", "main"]
 
 #: Log-uniform ``(low, high)`` ranges of each method's constructor options: each spans the
@@ -213,6 +213,12 @@ def check_space(policy: str, space: Mapping[str, Any] | None = None) -> dict[str
     return {k: list(v) if isinstance(v, list) else (float(v[0]), float(v[1])) for k, v in space.items()}
 
 
+def recorded_space(space: Mapping[str, Any]) -> dict[str, list]:
+    """A search space as ``tuned.json`` records it (a range's two ends and a list of choices, each
+    a JSON list), to compare an entry's space with a declared one."""
+    return {k: list(v) for k, v in space.items()}
+
+
 def load_space(path: str | Path) -> dict[str, Any]:
     """A search space from a YAML (or JSON) file: each key a ``{low: a, high: b}`` log-uniform
     range or a list of choices, as :func:`check_space` then takes them (``ValueError`` naming the
@@ -382,7 +388,7 @@ def _finished(out: str | Path | None, task: str, policy: str, trials: int,
         return None
     entry = json.loads(path.read_text(encoding="utf-8")).get(task, {}).get(policy)
     same = (entry is not None and entry.get("trials") == trials and entry.get("protocol_version") == protocol.PROTOCOL_VERSION
-            and entry.get("space") == {k: list(v) for k, v in space.items()} and entry.get("search") == TUNING_SEARCH
+            and entry.get("space") == recorded_space(space) and entry.get("search") == TUNING_SEARCH
             and ranked_alike(entry))
     return entry if same else None
 
@@ -468,7 +474,7 @@ def tune_policy(policy: str, task: str, trials: int = TUNING_TRIALS, *, split: s
         if not rows:
             raise RuntimeError(f"{policy} on {name}: no tuning trial reported a score")
         best = {"config": rows[0]["config"], "validation_score": rows[0]["score"], "trials": trials,
-                "space": {k: list(v) for k, v in checked.items()}, "rows": rows, "split": TUNING_SPLIT,
+                "space": recorded_space(checked), "rows": rows, "split": TUNING_SPLIT,
                 "protocol_version": protocol.PROTOCOL_VERSION, "search": TUNING_SEARCH, "search_seed": seed,
                 "ranking": TUNING_RANKING}
         _store(out, name, policy, best)
@@ -584,7 +590,7 @@ def ship(out: str | Path, dest: str | Path | None = None, learner_dest: str | Pa
                 raise ValueError(f"{src}: {policy} on {task} {why} (tuned by an older train.tuning: run "
                                  f"python -m train.tuning --policy {policy} --out {out} again)")
             declared = {**SEARCH_SPACES, **LEARNER_SPACES}.get(policy, {})
-            if entry["space"] != {k: list(v) for k, v in declared.items()}:
+            if entry["space"] != recorded_space(declared):
                 raise ValueError(f"{src}: {policy} on {task} was searched in another space than its declared one "
                                  f"(train.tuning's SEARCH_SPACES / LEARNER_SPACES, {dict(declared)}): a comparison "
                                  f"of ranges, not shipped")
