@@ -37,6 +37,8 @@ FORWARD = {
     "tune": ("train.tuning", "tune a reference or a learner on the validation split, the same budget for every "
                              "method (forwards to train.tuning)"),
     "curves": ("train.curves", "validation learning curves of training runs (forwards to train.curves)"),
+    "size": ("train.sizing", "the standard tier from a validation sweep's learning curves: where the best "
+                             "from-scratch method's curve flattens (forwards to train.sizing)"),
 }
 
 
