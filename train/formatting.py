@@ -6,12 +6,20 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["format_value", "below_rounding", "format_half_width"]
+__all__ = ["format_value", "format_interval", "below_rounding", "format_half_width"]
 
 
 def format_value(v: float | None, digits: int = 3) -> str:
     """``v`` at ``digits`` significant digits; ``—`` for a missing or non-finite value."""
     return "—" if v is None or not math.isfinite(v) else f"{v:.{digits}g}"
+
+
+def format_interval(estimate: tuple[float, float, float] | None, digits: int = 3) -> str:
+    """A ``(point, low, high)`` estimate as ``point [low, high]``; ``—`` for none."""
+    if estimate is None:
+        return "—"
+    p, lo, hi = estimate
+    return f"{format_value(p, digits)} [{format_value(lo, digits)}, {format_value(hi, digits)}]"
 
 
 def below_rounding(mean: float, half: float, digits: int = 3) -> bool:

@@ -33,7 +33,7 @@ from seat_env.benchmark import protocol_version_of
 
 from . import protocol
 from .choices import test_chosen_lines
-from .formatting import format_value
+from .formatting import format_interval, format_value
 from .sweep import algorithm_label, anchors_of, line_cells, load_sweep, plan_trials, read_results
 
 __all__ = ["algorithm_label", "score_table", "better_on_all", "not_yet_run", "seed_table", "chosen_on", "commits", "build_report",
@@ -133,11 +133,6 @@ def provenance(results: Sequence[Mapping[str, Any]]) -> str:
         parts.append(f"{key} " + (values[0][0] if len(values) == 1 else
                                   ", ".join(f"{v} ({n} trial{'s' * (n != 1)})" for v, n in values)))
     return "; ".join(parts)
-
-
-def _ci(t: Sequence[float]) -> str:
-    p, lo, hi = t
-    return f"{format_value(p)} [{format_value(lo)}, {format_value(hi)}]"
 
 
 #: Episode-bootstrap replicates of each run's score (:func:`seat_env.benchmark.score_replicates`).
@@ -269,8 +264,8 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
               "| --- | --- | --- | --- | --- | --- | --- |" + (" --- |" if noisy else "")]
     for a, est in sorted(agg.items(), key=lambda kv: -kv[1]["IQM"][0]):
         n = sum(len(c) for c in scores[a])
-        lines.append(f"| {a} | {n} | {_ci(est['IQM'])} | {_ci(est['mean'])} | {_ci(est['median'])} | "
-                     f"{_ci(poi[a]) if a in poi else '—'} | {_ci(effect[a]) if a in effect else '—'} |"
+        lines.append(f"| {a} | {n} | {format_interval(est['IQM'])} | {format_interval(est['mean'])} | {format_interval(est['median'])} | "
+                     f"{format_interval(poi[a]) if a in poi else '—'} | {format_interval(effect[a]) if a in effect else '—'} |"
                      + (f" [{format_value(noisy[a]['IQM'][0])}, {format_value(noisy[a]['IQM'][1])}] |" if noisy else ""))
     partial = sorted(set(table) - set(complete))
     if partial:
@@ -303,7 +298,7 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
                 lo, hi = (protocol.episode_noise_intervals({a: [reps[a][tasks.index(t)]]}, n_resamples=n_resamples)
                           [a]["IQM"] if a in reps else (math.nan, math.nan))
                 noise = f"[{format_value(lo)}, {format_value(hi)}] | " if a in reps else "— | "
-            rows.append((est[0], f"| {a} | {len(recs)} | {_ci(est)} | {noise}" + " | ".join(format_value(x) for x in ratios)
+            rows.append((est[0], f"| {a} | {len(recs)} | {format_interval(est)} | {noise}" + " | ".join(format_value(x) for x in ratios)
                          + f" | {sum(better_on_all(r) for r in recs)} of {len(recs)}"
                          + f" | {sum(bool(r['failed']) for r in recs)} | {_mean_wall_time(recs)} |"))
         lines += [row for _, row in sorted(rows, key=lambda x: -x[0])]

@@ -35,6 +35,7 @@ import numpy as np
 
 from . import protocol
 from .atomic import atomic_write_text
+from .formatting import format_interval
 from .sweep import LEARNED, algorithm_label, read_results
 
 __all__ = ["FLAT_GAIN", "SIZING_FILE", "SizingError", "curve_lines", "doubling_gains", "size_tier", "plot_sizing", "main"]
@@ -146,10 +147,6 @@ def size_tier(results: Sequence[Mapping[str, Any]], algorithm: str | None = None
     return {"algorithm": algorithm, "flat_gain": float(flat_gain), "flat_at": flat_at, "methods": methods}
 
 
-def _fmt(e: tuple[float, float, float] | None) -> str:
-    return "—" if e is None else f"{e[0]:.3f} [{e[1]:.3f}, {e[2]:.3f}]"
-
-
 def table(sized: Mapping[str, Any]) -> list[str]:
     """The sized method's budgets, IQM scores and doubling gains as a Markdown table."""
     m = sized["methods"][sized["algorithm"]]
@@ -157,7 +154,7 @@ def table(sized: Mapping[str, Any]) -> list[str]:
             "| budget (s) | validation score | gain from doubling | flat |", "| --- | --- | --- | --- |"]
     for b, s, g in zip(m["budgets"], m["score"], m["gain"]):
         flat = "—" if g is None else ("yes" if g[0] < sized["flat_gain"] else "no")
-        rows.append(f"| {b:.0f} | {_fmt(s)} | {_fmt(g)} | {flat} |")
+        rows.append(f"| {b:.0f} | {format_interval(s)} | {format_interval(g)} | {flat} |")
     return rows
 
 
