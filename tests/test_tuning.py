@@ -357,7 +357,10 @@ def test_every_kept_unfinished_tuning_trial_is_the_declared_search_s_at_this_pro
         for task, per in json.loads(tuned.read_text()).items() if tuned.is_file() else ():
             entry = per[policy]
             assert entry["space"] == tuning.recorded_space(space) and entry["trials"] == tuning.TUNING_TRIALS
-            assert all(c["score"] in scored for c in (*entry["rows"], entry["default"])), (path, task)
+            # the search stored, its defaults still training (a rerun evaluates them): nothing chosen yet
+            assert ("default" in entry) == ("chosen" in entry), (path, task)
+            defaults = [entry["default"]] if "default" in entry else []
+            assert all(c["score"] in scored for c in (*entry["rows"], *defaults)), (path, task)
 
 
 def _entry(rows, default, **extra):
