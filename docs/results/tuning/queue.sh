@@ -18,7 +18,8 @@ if [ "${1:-}" = save ]; then
     name=$(basename "$dir")
     [ -f "$dir/trial_results.jsonl" ] || continue
     mkdir -p "$kept/$name"
-    cp "$dir/trial_results.jsonl" "$kept/$name/"
+    # whole lines only: a trial finishing as this copies may have written part of its line
+    grep -a '}$' "$dir/trial_results.jsonl" > "$kept/$name/trial_results.jsonl"
     [ -f "$dir/tuned.json" ] && cp "$dir/tuned.json" "$kept/$name/"
     echo "saved $name: $(wc -l < "$dir/trial_results.jsonl") trials"
   done
