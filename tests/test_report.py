@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from train import report
+from train.formatting import format_interval
 
 METRICS = ("tracking_rms", "chattering_energy", "peak_force", "awk_rms")
 
@@ -40,6 +41,34 @@ def test_report_tables(tmp_path):
     agg = next(x for x in md.splitlines() if x.startswith("| ppo_residual | 6 |"))
     # IQM over the 6 runs (scipy's trim_mean(0.25) cuts one from each end): mean(0.9, 1.1, 1.1, 1.2)
     assert float(agg.split("|")[3].split("[")[0]) == pytest.approx(1.075, abs=0.005)
+
+
+def test_each_metric_s_ratio_is_the_geometric_mean_over_runs_with_its_interval(tmp_path):
+    """What beats what, metric by metric: the geometric mean of each metric's ratio over (task, seed)
+    with its CI; a failed run whose metrics are undefined is left out of them, never read as better."""
+    paper = [(2.0, 0.5, 1.0, 1.2), (8.0, 0.5, 1.0, 1.1), (4.0, 0.5, 1.0, 1.3)]
+    truck = [(1.0, 0.25, 1.0, 0.9), (1.0, 0.5, 1.0, 1.0)]
+    lines = [_line("smc_qft", t, None, 1.0, (1, 1, 1, 1)) for t in ("PaperSeat", "TruckSeat")]
+    lines += [_line("ppo", "PaperSeat", i, 1.0, r) for i, r in enumerate(paper)]
+    lines += [_line("ppo", "TruckSeat", i, 1.0, r) for i, r in enumerate(truck)]
+    lines += [_line("ppo", "TruckSeat", 2, 0.0, (None,) * 4, failed=True)]
+    per = [[x for x in lines if x["algorithm"] == "ppo" and x["task"] == t] for t in ("PaperSeat", "TruckSeat")]
+    got = report.metric_ratios(per, n_resamples=300)
+    every = paper + truck
+    for j, k in enumerate(METRICS):
+        exact = float(np.exp(np.mean(np.log([r[j] for r in every]))))
+        point, lo, hi = got[k]
+        assert point == pytest.approx(exact, rel=1e-12) and lo <= point <= hi
+    assert got["peak_force"] == pytest.approx((1.0, 1.0, 1.0))  # no spread, no interval
+    assert got["tracking_rms"][1] < got["tracking_rms"][2]
+    assert report.metric_ratios([per[1][2:]]) == {k: None for k in METRICS}  # the failed run alone: nothing
+    (tmp_path / "results.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
+    md = report.build_report(tmp_path, n_resamples=300, plots=False)["markdown"].splitlines()
+    i = md.index("## Per metric over tasks and seeds")
+    row = next(x for x in md[i:] if x.startswith("| ppo |"))
+    assert row.startswith(f"| ppo | 6 | {format_interval(got['tracking_rms'])} |") and row.endswith("| 1 |")
+    truck_row = next(x for x in md[md.index("## TruckSeat"):] if x.startswith("| ppo |"))
+    assert "inf" not in truck_row and format_interval(report.metric_ratios([per[1]], 300)["tracking_rms"]) in truck_row
 
 
 def test_the_report_lists_every_trained_run_by_task_and_seed(tmp_path):

@@ -4,8 +4,10 @@ Writes ``DIR/report/report.md`` (and prints it) with
 
 * the aggregate table: IQM, mean and median of the score over (training seed, task) with 95 %
   stratified-bootstrap CIs, and the probability of improvement over ``smc_qft``;
+* the per-metric table: each target metric's ratio to ``smc_qft`` (geometric mean over (training
+  seed, task) with its 95 % stratified-bootstrap CI), so what beats what is read metric by metric;
 * one table per task: the score per algorithm (IQM over seeds and its CI) and the per-metric
-  ratios to ``smc_qft`` (geometric mean over seeds), failed runs and trials that errored;
+  ratios to ``smc_qft`` (geometric mean over seeds and its CI), failed runs and trials that errored;
 * the score of every run of a trained algorithm, per task and training seed (bold: better than
   ``smc_qft`` on all four target metrics), so the spread behind each interval is in view;
 
@@ -36,7 +38,7 @@ from .choices import test_chosen_lines
 from .formatting import format_interval, format_value
 from .sweep import algorithm_label, anchors_of, line_cells, load_sweep, plan_trials, read_results
 
-__all__ = ["algorithm_label", "score_table", "better_on_all", "not_yet_run", "seed_table", "chosen_on", "commits", "build_report",
+__all__ = ["algorithm_label", "score_table", "better_on_all", "metric_ratios", "not_yet_run", "seed_table", "chosen_on", "commits", "build_report",
            "learning_curves", "CURVE_PLOTS", "CURVE_RESAMPLES", "episode_replicates", "EPISODE_REPLICATES", "main"]
 
 
@@ -112,6 +114,35 @@ def _mean_wall_time(recs: Sequence[Mapping[str, Any]]) -> str:
 
 #: The versions a report lists, as results record them (``versions`` of each line).
 PROVENANCE_KEYS = ("seat_env", "seat_env_source", "stable_baselines3", "torch", "gymnasium", "numpy", "python")
+
+
+def metric_ratios(runs: Sequence[Sequence[Mapping[str, Any]]], n_resamples: int = protocol.N_BOOTSTRAP
+                  ) -> dict[str, tuple[float, float, float] | None]:
+    """Per target metric, the geometric mean of the runs' ratios to ``smc_qft`` (its value over the
+    run's, so above 1 is better) with the 95 % stratified-bootstrap CI over each task's runs
+    (``runs``: one sequence of result lines per task). A run whose ratio is undefined (an episode
+    ended before the metric's window) or not a positive finite number (a metric of 0: the passive
+    seat's actuator force) is left out; ``None`` where no run is left."""
+    out: dict[str, tuple[float, float, float] | None] = {}
+    for k in protocol.SCORE_METRICS:
+        cols = [[math.log(r["ratios"][k]) for r in recs if _ratio_defined(r, k)] for recs in runs]
+        cols = [c for c in cols if c]
+        if not cols:
+            out[k] = None
+            continue
+        mean = protocol.interval_estimates({k: cols}, n_resamples=n_resamples)[k]["mean"]
+        out[k] = tuple(math.exp(x) for x in mean)
+    return out
+
+
+def _ratio_defined(rec: Mapping[str, Any], metric: str) -> bool:
+    v = (rec.get("ratios") or {}).get(metric)
+    return v is not None and math.isfinite(v) and v > 0
+
+
+def _undefined_ratios(recs: Sequence[Mapping[str, Any]]) -> int:
+    """How many of the lines lack a positive finite ratio on some target metric."""
+    return sum(not all(_ratio_defined(r, k) for k in protocol.SCORE_METRICS) for r in recs)
 
 
 def provenance(results: Sequence[Mapping[str, Any]]) -> str:
@@ -267,6 +298,20 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
         lines.append(f"| {a} | {n} | {format_interval(est['IQM'])} | {format_interval(est['mean'])} | {format_interval(est['median'])} | "
                      f"{format_interval(poi[a]) if a in poi else '—'} | {format_interval(effect[a]) if a in effect else '—'} |"
                      + (f" [{format_value(noisy[a]['IQM'][0])}, {format_value(noisy[a]['IQM'][1])}] |" if noisy else ""))
+    if complete:
+        lines += ["", "## Per metric over tasks and seeds", "",
+                  f"Each metric's ratio to `{protocol.REFERENCE}` (its value over the run's: above 1 is better): the "
+                  f"geometric mean over (training seed, task) runs [95 % stratified-bootstrap CI]; a run whose "
+                  f"ratio is undefined (an episode ended before the metric's window) or infinite (a metric of 0: the "
+                  f"passive seat's actuator force) is left out of that metric. The same ratios, per task, are in "
+                  f"the tables below.", "",
+                  "| algorithm | runs | " + " | ".join(protocol.SCORE_METRICS) + " | runs left out |",
+                  "| --- | --- | " + " | ".join("---" for _ in protocol.SCORE_METRICS) + " | --- |"]
+        for a, est in sorted(agg.items(), key=lambda kv: -kv[1]["IQM"][0]):
+            per = [complete[a][t] for t in tasks]
+            ratios = metric_ratios(per, n_resamples=n_resamples)
+            lines.append(f"| {a} | {sum(map(len, per))} | " + " | ".join(format_interval(x) for x in ratios.values())
+                         + f" | {sum(map(_undefined_ratios, per))} |")
     partial = sorted(set(table) - set(complete))
     if partial:
         lines += ["", f"Not in the aggregate (missing tasks): {', '.join(partial)}."]
@@ -289,16 +334,13 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
             recs = per[t]
             s = [r["score"] for r in recs]
             est = protocol.interval_estimates({a: [s]}, n_resamples=n_resamples)[a]["IQM"]
-            ratios = []
-            for k in protocol.SCORE_METRICS:
-                v = np.array([r["ratios"].get(k) or math.inf for r in recs], dtype=float)
-                ratios.append(float(np.exp(np.mean(np.log(v)))) if np.all(np.isfinite(v)) and np.all(v > 0) else math.inf)
+            ratios = metric_ratios([recs], n_resamples=n_resamples)
             noise = ""
             if reps:
                 lo, hi = (protocol.episode_noise_intervals({a: [reps[a][tasks.index(t)]]}, n_resamples=n_resamples)
                           [a]["IQM"] if a in reps else (math.nan, math.nan))
                 noise = f"[{format_value(lo)}, {format_value(hi)}] | " if a in reps else "— | "
-            rows.append((est[0], f"| {a} | {len(recs)} | {format_interval(est)} | {noise}" + " | ".join(format_value(x) for x in ratios)
+            rows.append((est[0], f"| {a} | {len(recs)} | {format_interval(est)} | {noise}" + " | ".join(format_interval(x) for x in ratios.values())
                          + f" | {sum(better_on_all(r) for r in recs)} of {len(recs)}"
                          + f" | {sum(bool(r['failed']) for r in recs)} | {_mean_wall_time(recs)} |"))
         lines += [row for _, row in sorted(rows, key=lambda x: -x[0])]
