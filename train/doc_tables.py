@@ -359,7 +359,7 @@ def per_task(*specs: str) -> str:
 
 def task_ratios(spec: str) -> str:
     """Per task, one ``FOLDER:ALGO``'s score IQM and its per-metric ratios to the reference (geometric
-    mean over the seeds; > 1 is better than the reference)."""
+    mean over the seeds with its 95 % CI; > 1 is better than the reference)."""
     from seat_env.benchmark import OFFICIAL_TASKS, REFERENCE, SCORE_METRICS
 
     (folder, algo, _), = _columns([spec])
@@ -393,6 +393,12 @@ def aggregate(*specs: str) -> str:
 def results_aggregate(folder: str) -> str:
     """The aggregate table of a shipped sweep's report: IQM, mean, median and P(improvement)."""
     return "\n".join(line for line in _report_section(folder, "Aggregate over tasks and seeds"))
+
+
+def results_per_metric(folder: str) -> str:
+    """The per-metric table of a shipped sweep's report: each target metric's ratio to the
+    reference, geometric mean over (seed, task) with its CI."""
+    return "\n".join(_report_section(folder, "Per metric over tasks and seeds"))
 
 
 def results_summary(folder: str) -> str:
@@ -468,6 +474,7 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "tuned_references": tuned_references,
     "tuned_learners": tuned_learners,
     "results_aggregate": results_aggregate,
+    "results_per_metric": results_per_metric,
     "results_summary": results_summary,
     "run_times": run_times,
     "per_task": per_task,
