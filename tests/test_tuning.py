@@ -415,3 +415,42 @@ def test_the_learners_table_shows_each_shipped_choice_and_its_edges(tmp_path, mo
     assert row == ("| TruckSeat | `ppo_residual` | algo_kwargs.learning_rate 0.0029, decimation 20, zero_init True | "
                    "algo_kwargs.learning_rate (high), decimation (high) | 0.500 | 0.000 | 2: 0.500, 1 |")
 
+
+
+def test_the_range_rule_keeps_a_wider_space_only_where_it_scores_as_well_across_the_tasks(tmp_path, capsys):
+    narrow_space = tuning.recorded_space({"algo_kwargs.learning_rate": (3e-5, 3e-3), "algo_kwargs.gamma": [0.99, 0.999],
+                                          "policy_kwargs.log_std_init": [-3.0, -2.0, -1.0]})
+    wide_space = tuning.recorded_space({"algo_kwargs.learning_rate": (1e-5, 3e-3), "algo_kwargs.gamma": [0.99, 0.999, 0.9995],
+                                        "policy_kwargs.log_std_init": [-4.0, -3.0, -2.0, -1.0]})
+
+    def write(folder, space, scores):
+        folder.mkdir()
+        per = {t: {"ppo": {"space": space, "validation_score": sc, **({"chosen": "search"} if done else {})}}
+               for t, (sc, done) in scores.items()}
+        (folder / tuning.TUNED).write_text(json.dumps(per))
+        return folder
+
+    wide = write(tmp_path / "wide", wide_space, {"PaperSeat": (0.14, True), "TruckSeat": (0.10, True),
+                                                 "TruckSeatRoad": (0.9, False)})  # its defaults still training
+    narrow = write(tmp_path / "narrow", narrow_space, {"PaperSeat": (0.10, True), "TruckSeat": (0.12, True),
+                                                       "TruckSeatBump": (0.5, True)})
+    cmp = tuning.compare_spaces(wide, narrow, "ppo")
+    assert cmp["tasks"] == {"PaperSeat": {"wide": 0.14, "narrow": 0.10}, "TruckSeat": {"wide": 0.10, "narrow": 0.12}}
+    assert cmp["mean"] == pytest.approx({"wide": 0.12, "narrow": 0.11}) and cmp["keep"] == "wide"
+    assert cmp["only"] == ["TruckSeatBump"]
+    # the wider space loses once its mean falls below the narrower's
+    (wide / tuning.TUNED).write_text((wide / tuning.TUNED).read_text().replace("0.14", "0.11"))
+    assert tuning.compare_spaces(wide, narrow, "ppo")["keep"] == "narrow"
+    assert tuning.main(["--policy", "ppo", "--out", str(wide), "--against", str(narrow)]) == 0
+    out = capsys.readouterr().out
+    assert "| TruckSeat | 0.1 | 0.12 |" in out and f"range rule: keep {narrow}'s space" in out
+    # the narrower space given as the wider one is refused, naming every key it does not hold
+    with pytest.raises(ValueError, match=r"does not contain .* at \['algo_kwargs.gamma', 'algo_kwargs.learning_rate', "
+                                         r"'policy_kwargs.log_std_init'\]"):
+        tuning.compare_spaces(narrow, wide, "ppo")
+    with pytest.raises(ValueError, match="no finished tuning of 'sac'"):
+        tuning.compare_spaces(wide, narrow, "sac")
+    alone = write(tmp_path / "alone", narrow_space, {"TruckSeatRandom": (0.5, True)})
+    with pytest.raises(ValueError, match="no task of 'ppo' both finished"):
+        tuning.compare_spaces(wide, alone, "ppo")
+    assert tuning.main(["--policy", "ppo", "--out", str(tmp_path / "none"), "--against", str(narrow)]) == 2

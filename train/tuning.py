@@ -41,7 +41,7 @@ from seat_env.wrappers import PRESSURE_BANDWIDTH
 from . import protocol
 from .training import RUN_EXPERIENCE, source_revision
 
-__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "TRIAL_FACTS", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "ACTION_INTERFACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "recorded_space", "load_space", "validation_score",
+__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "TRIAL_FACTS", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "ACTION_INTERFACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "recorded_space", "load_space", "compare_spaces", "validation_score",
            "tune_policy", "ship", "main"]
 
 #: Log-uniform ``(low, high)`` ranges of each method's constructor options: each spans the
@@ -563,6 +563,51 @@ def _shipped(dest: Path, entries: Mapping[str, Mapping[str, Any]]) -> None:
     atomic_write_text(dest, json.dumps(have, indent=1, sort_keys=True, default=float) + "\n")
 
 
+def _contains(wide: Mapping[str, list], narrow: Mapping[str, list]) -> list[str]:
+    """The keys of recorded space ``narrow`` that recorded space ``wide`` does not contain (the same
+    keys, each range within the wider one, each list of choices a subset)."""
+    def within(key: str) -> bool:
+        w, n = wide.get(key), narrow[key]
+        if w is None:
+            return False
+        # the record keeps a range as its two ends: two numbers on both sides are read as ranges
+        ranges = len(w) == len(n) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in (*w, *n))
+        return w[0] <= n[0] and n[1] <= w[1] if ranges else set(n) <= set(w)
+    return sorted(k for k in narrow if not within(k)) + sorted(set(wide) - set(narrow))
+
+
+def compare_spaces(wide: str | Path, narrow: str | Path, policy: str) -> dict[str, Any]:
+    """docs/protocol.md's range rule on two tunings of ``policy``: ``wide`` searched a space that
+    contains ``narrow``'s (refused otherwise, naming the keys). Over the tasks both finished, each
+    one's validation score (the chosen configuration's: the better of its search and its
+    defaults) and their means; the wider space is kept (``keep: "wide"``) where its mean is at
+    least the narrower's, since the same trials spread over a larger space may sample the good
+    region more thinly. ``{"tasks": {task: {"wide", "narrow"}}, "mean": {...}, "keep", "only"}``,
+    ``only`` the tasks one of them has not finished."""
+    def entries(out: str | Path) -> dict[str, dict[str, Any]]:
+        path = Path(out) / TUNED
+        if not path.is_file():
+            raise ValueError(f"{path}: no tuning results")
+        got = {t: per[policy] for t, per in json.loads(path.read_text(encoding="utf-8")).items()
+               if policy in per and "chosen" in per[policy]}  # a task whose defaults are still training: not finished
+        if not got:
+            raise ValueError(f"{path}: no finished tuning of {policy!r}")
+        return got
+
+    w, n = entries(wide), entries(narrow)
+    for task in sorted(set(w) & set(n)):
+        outside = _contains(w[task]["space"], n[task]["space"])
+        if outside:
+            raise ValueError(f"{policy} on {task}: {wide}'s space does not contain {narrow}'s at {outside}")
+    common = [t for t in protocol.OFFICIAL_TASKS if t in w and t in n]
+    if not common:
+        raise ValueError(f"{wide} and {narrow} have no task of {policy!r} both finished")
+    tasks = {t: {"wide": float(w[t]["validation_score"]), "narrow": float(n[t]["validation_score"])} for t in common}
+    mean = {side: math.fsum(v[side] for v in tasks.values()) / len(tasks) for side in ("wide", "narrow")}
+    return {"tasks": tasks, "mean": mean, "keep": "wide" if mean["wide"] >= mean["narrow"] else "narrow",
+            "only": sorted(set(w) ^ set(n))}
+
+
 def ship(out: str | Path, dest: str | Path | None = None, learner_dest: str | Path | None = None) -> list[Path]:
     """Copy ``OUT/tuned.json``'s entries (every task and method tuned there) into the shipped
     files, merging into what they hold: a reference's into the file the ``<name>_tuned``
@@ -622,10 +667,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--space", metavar="FILE",
                     help="search this space instead of the declared one (YAML/JSON: key -> {low, high} for a "
                          "log-uniform range or a list of choices), to compare ranges; not shipped")
+    ap.add_argument("--against", metavar="DIR",
+                    help="compare OUT's tuning of --policy with DIR's, searched in a narrower space: docs/protocol.md's "
+                         "range rule (the wider space is kept where its mean validation score is at least the other's)")
     ap.add_argument("--out", required=True, metavar="DIR")
     args = ap.parse_args(argv)
     if args.policy is None and not args.ship:
         ap.error("give --policy (and/or --ship)")
+    if args.against is not None:
+        try:
+            cmp = compare_spaces(args.out, args.against, args.policy)
+        except ValueError as exc:
+            print(f"python -m train.tuning: error: {exc}", file=sys.stderr)
+            return 2
+        print(f"| task | {args.out} | {args.against} |\n| --- | --- | --- |")
+        for task, v in [*cmp["tasks"].items(), ("mean", cmp["mean"])]:
+            print(f"| {task} | {v['wide']:.4g} | {v['narrow']:.4g} |")
+        kept = args.out if cmp["keep"] == "wide" else args.against
+        print(f"range rule: keep {kept}'s space" + (f" (not finished by both: {', '.join(cmp['only'])})" if cmp["only"] else ""))
+        return 0
     try:
         space = None if args.space is None else load_space(args.space)
         for task in args.tasks if args.policy else ():
