@@ -141,7 +141,7 @@ def test_cli_refuses_before_starting(tmp_path, capsys):
     assert "cannot reach" in capsys.readouterr().err
 
 
-def test_smoke_sweep_resumes_and_reports(tmp_path):
+def test_smoke_sweep_resumes_and_reports(tmp_path, capsys):
     pytest.importorskip("ray")
     out = tmp_path / "out"
     first = sweep.run_sweep(SMOKE, out, num_cpus=2, stop_after=1, progress=False, shutdown=False)
@@ -201,6 +201,9 @@ def test_smoke_sweep_resumes_and_reports(tmp_path):
     assert (out / "report" / "validation_curves.png").is_file()
     assert list(json.loads((out / "curve_anchors.json").read_text())) == [
         "PaperSeat/validation/x8/" + json.dumps({"episode_duration": 0.5, "t_reach": 0.25}, sort_keys=True)]
+    capsys.readouterr()
+    assert main(["size", str(out)]) == 2  # its curves are on validation, its lines on test: a budget is a choice
+    assert "was evaluated on the 'test' split" in capsys.readouterr().err
 
 
 @pytest.mark.slow
