@@ -17,8 +17,11 @@ algorithms:
   - sac
   - td3
   - smc_qft
+  - smc_qft_tuned            # the tuned references (baselines/data/tuned.json, chosen on validation)
   - smc_sat
+  - smc_sat_tuned
   - smc
   - skyhook
+  - skyhook_tuned
   - passive
   - locked
