@@ -84,6 +84,9 @@ def test_bad_sizing_input_is_refused_naming_it():
         sizing.size_tier(good, algorithm="td3")
     with pytest.raises(sizing.SizingError, match="flat_gain"):
         sizing.size_tier(good, flat_gain=0.0)
+    with pytest.raises(sizing.SizingError, match="share no budget"):
+        sizing.size_tier([_line("ppo", "TruckSeat", 0, [500.0, 1000.0], [0.1, 0.2]),
+                          _line("ppo", "TruckSeat", 1, [2000.0, 3000.0], [0.1, 0.2])])
     with pytest.raises(sizing.SizingError, match="two or more checkpoints"):
         sizing.size_tier([_line("ppo", "TruckSeat", 0, [500.0], [0.1])])
     # an errored trial's line is not a curve

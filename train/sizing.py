@@ -99,6 +99,9 @@ def doubling_gains(lines: Sequence[Mapping[str, Any]], n_resamples: int = protoc
         per_task.setdefault(rec["task"], []).append(c)
     curves = [c for runs in per_task.values() for c in runs]
     grid = _grid(curves)
+    if not len(grid):
+        raise SizingError(f"{lines[0].get('algorithm')!r}: its runs' curves share no budget (one ends before "
+                          f"another's first checkpoint)")
     horizon = float(min(c["simulated_seconds"][-1] for c in curves))
 
     def at(c: Mapping[str, Sequence[float]], b: float) -> float:
