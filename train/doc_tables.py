@@ -235,16 +235,22 @@ def shipped_agents() -> str:
     return "\n".join(out)
 
 
-def _tuned_table(tasks: Mapping[str, Mapping[str, Any]], policies: Sequence[str], label: Callable[[str], str]) -> str:
+def _tuned_table(tasks: Mapping[str, Mapping[str, Any]], policies: Sequence[str], label: Callable[[str], str],
+                 space: Mapping[str, Any] | None = None) -> str:
     """The table of shipped tuning choices (``tasks``: a shipped file's ``tasks``) of ``policies``:
-    per task, the chosen options, those at an edge of their range (``train.tuning.at_edge``) and
-    the search's validation scores."""
+    per task, the chosen options, those at an edge of their range (``train.tuning.at_edge``, in
+    the declared space or ``space``) and the search's validation scores."""
     from seat_env.benchmark import OFFICIAL_TASKS
 
     from .tuning import at_edge
 
     def shown(v: Any) -> str:
-        return f"{v:.3g}" if isinstance(v, float) else str(v)
+        if not isinstance(v, float):
+            return str(v)
+        digits = 3  # more where three would print a discount of 0.9995 as 1
+        while float(f"{v:.{digits}g}") == round(v) != v and digits < 8:
+            digits += 1
+        return f"{v:.{digits}g}"
 
     out = ["| task | policy | chosen options | at an edge of its range | validation score | its defaults' | "
            "trials: median score, failed |",
@@ -254,7 +260,7 @@ def _tuned_table(tasks: Mapping[str, Mapping[str, Any]], policies: Sequence[str]
             e = tasks[task][policy]
             opts = ", ".join(f"{k} {shown(v)}" for k, v in sorted(e["config"].items())) or "its defaults"
             edges = ", ".join(f"{k} ({edge})" for k, v in sorted(e["config"].items())
-                              if (edge := at_edge(policy, k, v)) is not None) or "—"
+                              if (edge := at_edge(policy, k, v, space)) is not None) or "—"
             scores = sorted(r["score"] for r in e["rows"])
             failed = sum(bool(r["failed"]) for r in e["rows"])
             out.append(f"| {task} | `{label(policy)}` | {opts} | {edges} | {e['validation_score']:.3f} | "
@@ -282,6 +288,24 @@ def tuned_learners() -> str:
         return "No learner's choices are shipped yet."
     tasks = json.loads(LEARNERS_TUNED_PATH.read_text(encoding="utf-8"))["tasks"]
     return _tuned_table(tasks, list(LEARNER_SPACES), lambda p: p)
+
+
+def tuning_progress(folder: str) -> str:
+    """:func:`tuned_references` of a learner tuning kept unfinished in ``docs/results/tuning/FOLDER``
+    (its ``tuned.json``, the tasks whose search and defaults are done), edges in the folder's
+    ``space.yaml`` if it has one; a sentence while no task is done."""
+    from .tuning import TUNED, load_space
+
+    where = ROOT / "docs" / "results" / "tuning" / folder
+    path = where / TUNED
+    tasks = {t: {p: e for p, e in per.items() if "chosen" in e}
+             for t, per in (json.loads(path.read_text(encoding="utf-8")).items() if path.is_file() else ())}
+    tasks = {t: per for t, per in tasks.items() if per}
+    if not tasks:
+        return f"No task of `docs/results/tuning/{folder}` is done yet."
+    own = where / "space.yaml"
+    policies = sorted({p for per in tasks.values() for p in per})
+    return _tuned_table(tasks, policies, lambda p: p, load_space(own) if own.is_file() else None)
 
 
 # --------------------------------------------------------------------------- shipped results
@@ -475,6 +499,7 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "tuned_learners": tuned_learners,
     "results_aggregate": results_aggregate,
     "results_per_metric": results_per_metric,
+    "tuning_progress": tuning_progress,
     "results_summary": results_summary,
     "run_times": run_times,
     "per_task": per_task,
