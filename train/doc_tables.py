@@ -294,13 +294,10 @@ def tuning_progress(folder: str) -> str:
     """:func:`tuned_references` of a learner tuning kept unfinished in ``docs/results/tuning/FOLDER``
     (its ``tuned.json``, the tasks whose search and defaults are done), edges in the folder's
     ``space.yaml`` if it has one; a sentence while no task is done."""
-    from .tuning import TUNED, load_space
+    from .tuning import done_entries, load_space
 
     where = ROOT / "docs" / "results" / "tuning" / folder
-    path = where / TUNED
-    tasks = {t: {p: e for p, e in per.items() if "chosen" in e}
-             for t, per in (json.loads(path.read_text(encoding="utf-8")).items() if path.is_file() else ())}
-    tasks = {t: per for t, per in tasks.items() if per}
+    tasks = done_entries(where)
     if not tasks:
         return f"No task of `docs/results/tuning/{folder}` is done yet."
     own = where / "space.yaml"

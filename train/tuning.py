@@ -41,7 +41,7 @@ from seat_env.wrappers import PRESSURE_BANDWIDTH
 from . import protocol
 from .training import RUN_EXPERIENCE, source_revision
 
-__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "TRIAL_FACTS", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "ACTION_INTERFACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "recorded_space", "load_space", "compare_spaces", "validation_score",
+__all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "TRIAL_FACTS", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "ACTION_INTERFACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "recorded_space", "load_space", "done_entries", "compare_spaces", "validation_score",
            "tune_policy", "ship", "main"]
 
 #: Log-uniform ``(low, high)`` ranges of each method's constructor options: each spans the
@@ -563,6 +563,15 @@ def _shipped(dest: Path, entries: Mapping[str, Mapping[str, Any]]) -> None:
     atomic_write_text(dest, json.dumps(have, indent=1, sort_keys=True, default=float) + "\n")
 
 
+def done_entries(out: str | Path) -> dict[str, dict[str, dict[str, Any]]]:
+    """``OUT/tuned.json``'s finished entries, ``{task: {policy: entry}}``: those whose search and
+    defaults are both done (a task whose defaults are still training has no ``chosen`` yet)."""
+    path = Path(out) / TUNED
+    have = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
+    done = {t: {p: e for p, e in per.items() if "chosen" in e} for t, per in have.items()}
+    return {t: per for t, per in done.items() if per}
+
+
 def _contains(wide: Mapping[str, list], narrow: Mapping[str, list]) -> list[str]:
     """The keys of recorded space ``narrow`` that recorded space ``wide`` does not contain (the same
     keys, each range within the wider one, each list of choices a subset)."""
@@ -585,13 +594,11 @@ def compare_spaces(wide: str | Path, narrow: str | Path, policy: str) -> dict[st
     region more thinly. ``{"tasks": {task: {"wide", "narrow"}}, "mean": {...}, "keep", "only"}``,
     ``only`` the tasks one of them has not finished."""
     def entries(out: str | Path) -> dict[str, dict[str, Any]]:
-        path = Path(out) / TUNED
-        if not path.is_file():
-            raise ValueError(f"{path}: no tuning results")
-        got = {t: per[policy] for t, per in json.loads(path.read_text(encoding="utf-8")).items()
-               if policy in per and "chosen" in per[policy]}  # a task whose defaults are still training: not finished
+        if not (Path(out) / TUNED).is_file():
+            raise ValueError(f"{Path(out) / TUNED}: no tuning results")
+        got = {t: per[policy] for t, per in done_entries(out).items() if policy in per}
         if not got:
-            raise ValueError(f"{path}: no finished tuning of {policy!r}")
+            raise ValueError(f"{Path(out) / TUNED}: no finished tuning of {policy!r}")
         return got
 
     w, n = entries(wide), entries(narrow)
