@@ -156,6 +156,41 @@ def test_resume_continues_timesteps(tmp_path):
         _train(out, steps=768, seed=1)
 
 
+def test_the_last_evaluation_is_at_the_run_s_end_and_its_model_a_best_model_candidate(tmp_path):
+    """SB3 evaluates every eval.freq // num_envs steps of each env; PPO ends on a whole rollout, so
+    a run of 3 rollouts (384 decisions) evaluated every 160 would end after its last evaluation
+    (at 320), and the third rollout's update would never be a candidate for best_model."""
+    out = tmp_path / "run"
+    _train(out, steps=384, eval={"freq": 160}, checkpoint={"freq": 160})
+    z = np.load(out / "eval" / "evaluations.npz")
+    assert z["timesteps"].tolist() == [160, 320, 384]  # the periodic two, then one at the end
+    returns = z["results"].astype(float).mean(axis=1)
+    best = json.loads((out / "best.json").read_text())
+    assert best["best_mean_reward"] == pytest.approx(returns.max()) and best["num_timesteps"] == z["timesteps"][returns.argmax()]
+    assert training.learning_curve(out)["decisions"] == [160, 320, 384]
+    # rerun at its end (nothing left to train): the end is evaluated already, nothing is added
+    _train(out, steps=384, eval={"freq": 160}, checkpoint={"freq": 160})
+    assert np.load(out / "eval" / "evaluations.npz")["timesteps"].tolist() == [160, 320, 384]
+    # a run whose periodic evaluations end at its end gets no extra one
+    aligned = tmp_path / "aligned"
+    _train(aligned, steps=256)
+    assert np.load(aligned / "eval" / "evaluations.npz")["timesteps"].tolist() == [128, 256]
+
+
+def test_a_run_resumed_at_its_end_is_evaluated_there(tmp_path):
+    """A run cut after its last update but before its final evaluation (a checkpoint at its end,
+    evaluations short of it) is evaluated at its end when rerun, though nothing is left to train."""
+    out = tmp_path / "run"
+    _train(out, steps=384, eval={"freq": 1000}, checkpoint={"freq": 128})  # no periodic evaluation at all
+    assert np.load(out / "eval" / "evaluations.npz")["timesteps"].tolist() == [384]
+    (out / "final_model.zip").unlink()
+    (out / "eval" / "evaluations.npz").unlink()
+    (out / "best.json").unlink()
+    _train(out, steps=384, eval={"freq": 1000}, checkpoint={"freq": 128})
+    assert np.load(out / "eval" / "evaluations.npz")["timesteps"].tolist() == [384]
+    assert json.loads((out / "best.json").read_text())["num_timesteps"] == 384
+
+
 def test_a_resumed_run_s_wall_time_counts_every_attempt(tmp_path):
     """best_model.json's ``wall_time_s`` is the run's training over all its attempts: the ledger's
     seconds up to the checkpoint the run resumed from plus the last attempt's; unknown (None) when

@@ -782,6 +782,22 @@ def _earlier_evaluations(out: Path, steps: int) -> dict[str, list] | None:
         return None
 
 
+def _evaluate_at_end(eval_cb: Any, model: Any) -> None:
+    """The run's last evaluation at its end, through its ``EvalCallback`` (so a better final model
+    becomes ``best_model`` and the learning curve ends there). SB3 evaluates every ``eval_freq``
+    steps of each env, so a run whose steps are not a multiple of it would end after its last
+    evaluation: PPO ends on a whole rollout, and a run whose last rollout's update came after the
+    last evaluation left that update out of its best-model choice (a third of a 50 Hz short-tier
+    PPO run's three)."""
+    done = eval_cb.evaluations_timesteps
+    if done and done[-1] >= model.num_timesteps:
+        return
+    if getattr(eval_cb, "model", None) is None:  # a run resumed at its end: learn() did not set it up
+        eval_cb.init_callback(model)
+    eval_cb.eval_freq = 1  # the next step the callback sees evaluates
+    eval_cb.on_step()
+
+
 def _finish_run(model: Any, out: Path, algo: str, env_id: str, cfg: Mapping[str, Any], seed: int,
                 clock: _TrainingClock) -> Path:
     """final_model, the last checkpoint, best_model (the final one when no evaluation ran) and
@@ -856,14 +872,17 @@ def train(algo: str, env_id: str, config: Mapping[str, Any] | None = None, seed:
         best_so_far = float(json.loads((out / "best.json").read_text())["best_mean_reward"])
     clock = _TrainingClock(out, int(model.num_timesteps) if resumed else None)
     earlier = _earlier_evaluations(out, int(model.num_timesteps)) if resumed else None
-    callbacks = _callbacks(out, cfg, eval_env, int(cfg["num_envs"]), progress, best_so_far, clock, earlier)
+    ckpt_cb, eval_cb, progress_cb = _callbacks(out, cfg, eval_env, int(cfg["num_envs"]), progress, best_so_far, clock,
+                                               earlier)
     remaining = int(cfg["total_timesteps"]) - int(model.num_timesteps)
     try:
         if remaining > 0:
-            model.learn(remaining, callback=callbacks, reset_num_timesteps=not resumed, progress_bar=False)
+            model.learn(remaining, callback=[ckpt_cb, eval_cb, progress_cb], reset_num_timesteps=not resumed,
+                        progress_bar=False)
     except KeyboardInterrupt:
         _save_checkpoint(model, out, bool(cfg["checkpoint"].get("save_replay_buffer")), clock)
         raise
+    _evaluate_at_end(eval_cb, model)
     best = _finish_run(model, out, algo, env_id, cfg, seed, clock)
     model.get_env().close()
     eval_env.close()
