@@ -20,7 +20,8 @@ if [ "${1:-}" = save ]; then
     mkdir -p "$kept/$name"
     # whole lines only: a trial finishing as this copies may have written part of its line
     grep -a '}$' "$dir/trial_results.jsonl" > "$kept/$name/trial_results.jsonl"
-    [ -f "$dir/tuned.json" ] && cp "$dir/tuned.json" "$kept/$name/"
+    # no task done there yet: a tuned.json kept from an earlier search of the folder goes
+    if [ -f "$dir/tuned.json" ]; then cp "$dir/tuned.json" "$kept/$name/"; else rm -f "$kept/$name/tuned.json"; fi
     echo "saved $name: $(wc -l < "$dir/trial_results.jsonl") trials"
   done
   exit 0
