@@ -328,6 +328,7 @@ def test_every_kept_unfinished_tuning_trial_is_the_declared_search_s_at_this_pro
     method's declared space (or the folder's space.yaml, a comparison of ranges); nothing but the
     space, the run schedule and the held spans is set."""
     from train import protocol
+    from train.algorithms import MissingExtraError
     from train.choices import config_hash
 
     kept = sorted((Path(__file__).resolve().parent.parent / "docs" / "results" / "tuning").glob("*/" + tuning.TRIAL_RESULTS))
@@ -338,7 +339,12 @@ def test_every_kept_unfinished_tuning_trial_is_the_declared_search_s_at_this_pro
         policy = rows[0]["key"]["policy"]  # a folder with a space.yaml compares another space of its method
         own = path.parent / "space.yaml"
         assert path.parent.name == policy or own.is_file(), path
-        space = tuning.check_space(policy, tuning.load_space(own)) if own.is_file() else tuning.LEARNER_SPACES[policy]
+        space = tuning.load_space(own) if own.is_file() else tuning.LEARNER_SPACES[policy]
+        if own.is_file():
+            try:  # its keys checked against the method's training config where the method's engine is installed
+                space = tuning.check_space(policy, space)
+            except MissingExtraError:
+                pass
         assert rows and tuning.recorded_trials(path.parent).keys() == {tuning._trial_key(r["key"]) for r in rows}
         for row in rows:
             key, over = row["key"], row["overrides"]
