@@ -74,13 +74,13 @@ def _from_scratch(label: str) -> bool:
     return name in LEARNED and not LEARNED[name][1]
 
 
-def _grid(curves: Sequence[Mapping[str, Sequence[float]]]) -> np.ndarray:
-    """The checkpoint budgets every run reached: the first run's checkpoints up to the shortest
-    horizon (within :data:`_SAME_BUDGET`)."""
-    horizon = min(c["simulated_seconds"][-1] for c in curves)
+def _grid(curves: Sequence[Mapping[str, Sequence[float]]]) -> tuple[np.ndarray, float]:
+    """The checkpoint budgets every run reached (the first run's checkpoints up to the shortest
+    horizon, within :data:`_SAME_BUDGET`) and that horizon, simulated seconds."""
+    horizon = float(min(c["simulated_seconds"][-1] for c in curves))
     start = max(c["simulated_seconds"][0] for c in curves)
     x = np.asarray(curves[0]["simulated_seconds"], dtype=float)
-    return x[(x >= start * (1 - _SAME_BUDGET)) & (x <= horizon * (1 + _SAME_BUDGET))]
+    return x[(x >= start * (1 - _SAME_BUDGET)) & (x <= horizon * (1 + _SAME_BUDGET))], horizon
 
 
 def doubling_gains(lines: Sequence[Mapping[str, Any]], n_resamples: int = protocol.N_BOOTSTRAP) -> dict[str, Any]:
@@ -98,11 +98,10 @@ def doubling_gains(lines: Sequence[Mapping[str, Any]], n_resamples: int = protoc
                               f"in order of simulated seconds")
         per_task.setdefault(rec["task"], []).append(c)
     curves = [c for runs in per_task.values() for c in runs]
-    grid = _grid(curves)
+    grid, horizon = _grid(curves)
     if not len(grid):
         raise SizingError(f"{lines[0].get('algorithm')!r}: its runs' curves share no budget (one ends before "
                           f"another's first checkpoint)")
-    horizon = float(min(c["simulated_seconds"][-1] for c in curves))
 
     def at(c: Mapping[str, Sequence[float]], b: float) -> float:
         return float(np.interp(min(b, c["simulated_seconds"][-1]), c["simulated_seconds"], c["score"]))
