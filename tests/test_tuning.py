@@ -460,3 +460,6 @@ def test_the_range_rule_keeps_a_wider_space_only_where_it_scores_as_well_across_
     with pytest.raises(ValueError, match="no task of 'ppo' both finished"):
         tuning.compare_spaces(wide, alone, "ppo")
     assert tuning.main(["--policy", "ppo", "--out", str(tmp_path / "none"), "--against", str(narrow)]) == 2
+    with pytest.raises(SystemExit):  # which method's tunings: refused before anything is read
+        tuning.main(["--ship", "--out", str(wide), "--against", str(narrow)])
+    assert "--against compares two tunings of one method: give --policy" in capsys.readouterr().err

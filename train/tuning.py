@@ -39,6 +39,7 @@ from seat_env.benchmark import rank_key
 from seat_env.wrappers import PRESSURE_BANDWIDTH
 
 from . import protocol
+from .overrides import lookup
 from .training import RUN_EXPERIENCE, source_revision
 
 __all__ = ["SEARCH_SPACES", "PLANT_EDGES", "TRIAL_COST", "TRIAL_FACTS", "EDGE_FRACTION", "at_edge", "LEARNER_SPACES", "ACTION_INTERFACES", "LEARNER_TIER", "TUNING_SEED", "learner_validation_score", "TRIAL_RESULTS", "recorded_trials", "TUNING_TRIALS", "TUNING_SPLIT", "TUNING_SEARCH", "TPE_STARTUP_TRIALS", "TUNING_RANKING", "search_objective", "ranked_alike", "TUNED", "LEARNERS_TUNED_PATH", "check_space", "recorded_space", "load_space", "done_entries", "compare_spaces", "validation_score",
@@ -167,7 +168,6 @@ def _learner_keys_ok(policy: str, space: Mapping[str, Any], task: str = "TruckSe
     """Every key of a learner's space is a key of its training config (or an argument of its SB3
     algorithm), and each end of a range and each choice passes the training config's checks
     (``ValueError`` naming the key otherwise)."""
-    from .overrides import lookup
     from .sweep import _training_config
     from .training import _algo_class, _run_config
 
@@ -681,6 +681,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.policy is None and not args.ship:
         ap.error("give --policy (and/or --ship)")
+    if args.against is not None and args.policy is None:
+        ap.error("--against compares two tunings of one method: give --policy")
     if args.against is not None:
         try:
             cmp = compare_spaces(args.out, args.against, args.policy)
