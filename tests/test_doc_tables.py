@@ -102,3 +102,12 @@ def test_the_readme_is_a_front_door():
         text = path.read_text(encoding="utf-8")
         history = re.findall(r"\bissue *#?\d+|\bsessions?\b", text, re.I)
         assert not history, (path.name, history[:3])
+
+
+def test_the_readme_s_results_carry_the_test_episodes_noise():
+    # a deterministic reference's seeds alone give a point; the episodes' interval is not one
+    rows = {line.split("|")[1].strip(" `"): line.split("|")[3].strip()
+            for line in doc_tables.results_summary("docs/results/references").splitlines()[2:]}
+    iqm, interval = rows["smc"].split(" [")
+    low, high = (float(v) for v in interval.rstrip("]").split(", "))
+    assert low < float(iqm) < high

@@ -423,13 +423,18 @@ def results_per_metric(folder: str) -> str:
 
 
 def results_summary(folder: str) -> str:
-    """The README's short form of a sweep's aggregate: runs, IQM and P(improvement) per method."""
+    """The README's short form of a sweep's aggregate: runs, IQM and P(improvement) per method, the
+    IQM's interval the one with the test episodes' noise beside the seeds' (a deterministic
+    reference's seeds alone give a point)."""
     lines = [line for line in _report_section(folder, "Aggregate over tasks and seeds") if line.startswith("|")]
-    out = ["| method | runs | score IQM [95 % CI] | P(run scores above `smc_qft`) [95 % CI] |",
+    header = [c.strip() for c in lines[0].strip("|").split("|")]
+    noisy = header.index("IQM's CI with episode noise")
+    out = ["| method | runs | score IQM [95 % CI: seeds and test episodes] | P(run scores above `smc_qft`) [95 % CI] |",
            "| --- | --- | --- | --- |"]
     for line in lines[2:]:
         cells = [c.strip() for c in line.strip("|").split("|")]
-        out.append(f"| `{cells[0]}` | {cells[1]} | {cells[2]} | {cells[5]} |")
+        iqm = cells[2].split(" [")[0]
+        out.append(f"| `{cells[0]}` | {cells[1]} | {iqm} {cells[noisy]} | {cells[5]} |")
     return "\n".join(out)
 
 
