@@ -427,8 +427,10 @@ def results_summary(folder: str) -> str:
     IQM's interval the one with the test episodes' noise beside the seeds' (a deterministic
     reference's seeds alone give a point)."""
     lines = [line for line in _report_section(folder, "Aggregate over tasks and seeds") if line.startswith("|")]
+    from .report import EPISODE_NOISE_COLUMN
+
     header = [c.strip() for c in lines[0].strip("|").split("|")]
-    noisy = header.index("IQM's CI with episode noise")
+    noisy = header.index(EPISODE_NOISE_COLUMN)
     out = ["| method | runs | score IQM [95 % CI: seeds and test episodes] | P(run scores above `smc_qft`) [95 % CI] |",
            "| --- | --- | --- | --- |"]
     for line in lines[2:]:

@@ -168,6 +168,8 @@ def provenance(results: Sequence[Mapping[str, Any]]) -> str:
 
 #: Episode-bootstrap replicates of each run's score (:func:`seat_env.benchmark.score_replicates`).
 EPISODE_REPLICATES = 200
+#: The aggregate table's column of the IQM's interval over the seeds and the test episodes together.
+EPISODE_NOISE_COLUMN = "IQM's CI with episode noise"
 
 
 def episode_replicates(out: Path, tasks: Sequence[str], table: Mapping[str, Mapping[str, Sequence[Mapping]]],
@@ -287,11 +289,11 @@ def build_report(out: str | Path, n_resamples: int = protocol.N_BOOTSTRAP, plots
               "", f"Versions: {provenance(results)}.", "", f"Configurations chosen on: {chosen_on(results)}.", ""]
     lines += ["## Aggregate over tasks and seeds", ""]
     if noisy:
-        lines += [f"IQM's CI with episode noise: the seeds' and the test episodes' uncertainty together (each "
+        lines += [f"{EPISODE_NOISE_COLUMN}: the seeds' and the test episodes' uncertainty together (each "
                   f"run's episodes resampled paired with the anchors', {EPISODE_REPLICATES} replicates a run; "
                   f"seat_env.benchmark.score_replicates).", ""]
     lines += [f"| algorithm | runs | IQM | mean | median | P(improvement over {protocol.REFERENCE}) | "
-              f"IQM − {protocol.REFERENCE}'s |" + (" IQM's CI with episode noise |" if noisy else ""),
+              f"IQM − {protocol.REFERENCE}'s |" + (f" {EPISODE_NOISE_COLUMN} |" if noisy else ""),
               "| --- | --- | --- | --- | --- | --- | --- |" + (" --- |" if noisy else "")]
     for a, est in sorted(agg.items(), key=lambda kv: -kv[1]["IQM"][0]):
         n = sum(len(c) for c in scores[a])
