@@ -104,3 +104,21 @@ def test_seat_env_size_writes_the_table_the_json_and_the_plot(tmp_path, capsys):
     assert (tmp_path / "sizing.png").stat().st_size > 0
     assert main(["size", str(tmp_path / "missing")]) == 2
     assert "no finished line" in capsys.readouterr().err
+
+
+def test_sizing_sweeps_run_apart_are_pooled_and_a_run_held_twice_is_refused(tmp_path, capsys):
+    from train.cli import main
+
+    ppo, sac = _saturating("ppo", top=0.8), _saturating("sbx_sac", top=0.5)
+    for name, lines in (("ppo", ppo), ("sac", sac), ("both", ppo + sac)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in lines))
+    assert main(["size", str(tmp_path / "ppo"), str(tmp_path / "sac"), "--no-plot"]) == 0
+    pooled = json.loads((tmp_path / "ppo" / sizing.SIZING_FILE).read_text())
+    assert main(["size", str(tmp_path / "both"), "--no-plot"]) == 0
+    assert pooled == json.loads((tmp_path / "both" / sizing.SIZING_FILE).read_text())
+    assert pooled["algorithm"] == "ppo" and set(pooled["methods"]) == {"ppo", "sbx_sac"}
+    capsys.readouterr()
+    assert main(["size", str(tmp_path / "ppo"), str(tmp_path / "both"), "--no-plot"]) == 2
+    err = capsys.readouterr().err
+    assert "ppo on PaperSeat, seed 0" in err and str(tmp_path / "ppo") in err and str(tmp_path / "both") in err

@@ -20,6 +20,10 @@ horizon; residual learners start from ``smc_qft`` and do not size the budget), o
 
     seat-env size runs/sizing                      # table, DIR/sizing.json, DIR/sizing.png
     seat-env size runs/sizing --algorithm sbx_sac
+    seat-env size runs/sizing_ppo runs/sizing_sac  # sizing sweeps run apart (one per method), pooled
+
+Several folders are pooled (a method's sweep can start once its own tuning is shipped, and a
+sweep resumes only from its own file); a run that two of them hold is refused, naming both.
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ from .atomic import atomic_write_text
 from .formatting import format_interval
 from .sweep import LEARNED, algorithm_label, read_results
 
-__all__ = ["FLAT_GAIN", "SIZING_FILE", "SizingError", "curve_lines", "doubling_gains", "size_tier", "plot_sizing", "main"]
+__all__ = ["FLAT_GAIN", "SIZING_FILE", "SizingError", "pooled_results", "curve_lines", "doubling_gains", "size_tier", "plot_sizing", "main"]
 
 #: The gain from doubling the budget below which a curve counts as flat, in score units (the
 #: distance from the passive seat to ``smc_qft``): 5 % of it, the size of the protocol's other
@@ -52,6 +56,22 @@ _SAME_BUDGET = 0.02
 
 class SizingError(ValueError):
     """Results the sizing refuses, naming what is wrong with them."""
+
+
+def pooled_results(dirs: Sequence[str | Path]) -> list[dict[str, Any]]:
+    """The result lines of several sweep folders as one list; a finished run (method, task,
+    training seed) that two folders hold is a ``SizingError`` naming both, as it would count twice."""
+    held: dict[tuple[str, Any, Any], str] = {}
+    pooled: list[dict[str, Any]] = []
+    for d in dirs:
+        for r in read_results(d):
+            if r.get("status") == "ok":
+                run = (algorithm_label(r), r.get("task"), r.get("seed"))
+                if held.setdefault(run, str(d)) != str(d):
+                    raise SizingError(f"{run[0]} on {run[1]}, seed {run[2]}: in both {held[run]} and {d}; "
+                                      f"pool folders of different runs")
+            pooled.append(r)
+    return pooled
 
 
 def curve_lines(results: Sequence[Mapping[str, Any]]) -> dict[str, list[Mapping[str, Any]]]:
@@ -190,13 +210,15 @@ def plot_sizing(sized: Mapping[str, Any], path: str | Path) -> Path:
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="seat-env size", description=__doc__.split("\n\n")[0])
-    ap.add_argument("out", metavar="DIR", help="a sizing sweep's --out (split: validation, validation_curve: K)")
+    ap.add_argument("out", nargs="+", metavar="DIR",
+                    help="a sizing sweep's --out (split: validation, validation_curve: K), or several, pooled; "
+                         "sizing.json and the plot go into the first")
     ap.add_argument("--algorithm", default=None, help="the method to size (default: the best from-scratch learner)")
     ap.add_argument("--flat-gain", type=float, default=FLAT_GAIN, help="gain from doubling below which a curve is flat")
     ap.add_argument("--no-plot", action="store_true")
     args = ap.parse_args(argv)
     try:
-        sized = size_tier(read_results(args.out), args.algorithm, args.flat_gain)
+        sized = size_tier(pooled_results(args.out), args.algorithm, args.flat_gain)
     except SizingError as exc:
         print(f"seat-env size: error: {exc}", file=sys.stderr)
         return 2
@@ -205,9 +227,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"\n{sized['algorithm']}: " + (f"flat (doubling gains < {sized['flat_gain']:g}) from {at:.0f} s of simulated "
                                          f"experience" if at is not None else
                                          f"not flat within its {sized['methods'][sized['algorithm']]['horizon']:.0f} s"))
-    atomic_write_text(Path(args.out) / SIZING_FILE, json.dumps(sized, indent=1) + "\n")
+    atomic_write_text(Path(args.out[0]) / SIZING_FILE, json.dumps(sized, indent=1) + "\n")
     if not args.no_plot:
-        print(f"wrote {plot_sizing(sized, Path(args.out) / 'sizing.png')}")
+        print(f"wrote {plot_sizing(sized, Path(args.out[0]) / 'sizing.png')}")
     return 0
 
 
