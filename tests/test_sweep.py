@@ -225,7 +225,7 @@ def test_a_failing_trial_is_recorded_and_the_others_run(tmp_path):
 SHIPPED_SWEEPS = {"smoke": 4, "short": 3 * 5 * 5 + 6 * 5, "standard": 3 * 5 * 10 + 9 * 5,
                   "references": 9 * 5,
                   "residual_variants": 2 * 5 * 5 + 5, "residual_standard": 5 * 5 + 5,
-                  "residual_history": 5 * 5 + 5, "residual_lowpass": 5 * 5 + 5}
+                  "residual_history": 5 * 5 + 5, "residual_lowpass": 5 * 5 + 5, "sizing_ppo": 5 * 5}
 #: Protocol 1's research sweeps, whose configurations were chosen on test: read under protocol 1.
 CHOSEN_ON_TEST = ("residual_variants", "residual_standard", "residual_history", "residual_lowpass")
 
@@ -253,6 +253,19 @@ def test_the_standard_sweep_trains_every_protocol_seed_on_every_official_task():
     assert spec["tier"] == "standard" and spec["split"] == "test"
     assert tuple(spec["seeds"]) == benchmark.TRAINING_SEEDS and len(spec["seeds"]) >= 10
     assert sorted(spec["tasks"]) == sorted(benchmark.OFFICIAL_TASKS)
+
+
+def test_the_sizing_sweep_trains_the_shipped_tuning_past_twice_the_standard_tier_on_validation():
+    from seat_env import benchmark
+    from train import tuning
+
+    spec = sweep.load_sweep(ROOT / "train" / "sweeps" / "sizing_ppo.yaml")
+    assert spec["split"] == "validation" and spec["validation_curve"] >= 10  # curves a doubling can be read off
+    assert spec["budget"] >= 2 * benchmark.budget_seconds("standard")
+    assert sorted(spec["tasks"]) == sorted(benchmark.OFFICIAL_TASKS)
+    shipped = json.loads(tuning.LEARNERS_TUNED_PATH.read_text(encoding="utf-8"))["tasks"]
+    for trial in sweep.plan_trials(spec):
+        assert trial["overrides"].items() >= shipped[trial["task"]]["ppo"]["config"].items(), trial["trial"]
 
 
 def test_tasks_option_refuses_a_task_the_file_lacks(tmp_path, capsys):
