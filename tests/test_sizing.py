@@ -122,3 +122,5 @@ def test_sizing_sweeps_run_apart_are_pooled_and_a_run_held_twice_is_refused(tmp_
     assert main(["size", str(tmp_path / "ppo"), str(tmp_path / "both"), "--no-plot"]) == 2
     err = capsys.readouterr().err
     assert "ppo on PaperSeat, seed 0" in err and str(tmp_path / "ppo") in err and str(tmp_path / "both") in err
+    with pytest.raises(sizing.SizingError, match="the same folder given twice"):
+        sizing.pooled_results([tmp_path / "ppo", tmp_path / "sac", tmp_path / "ppo" / ".." / "ppo"])

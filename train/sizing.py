@@ -60,7 +60,12 @@ class SizingError(ValueError):
 
 def pooled_results(dirs: Sequence[str | Path]) -> list[dict[str, Any]]:
     """The result lines of several sweep folders as one list; a finished run (method, task,
-    training seed) that two folders hold is a ``SizingError`` naming both, as it would count twice."""
+    training seed) that two folders hold, or a folder given twice, is a ``SizingError`` naming them,
+    as its runs would count twice."""
+    resolved = [Path(d).resolve() for d in dirs]
+    twice = sorted({str(d) for d, r in zip(dirs, resolved) if resolved.count(r) > 1})
+    if twice:
+        raise SizingError(f"{', '.join(twice)}: the same folder given twice would count its runs twice")
     held: dict[tuple[str, Any, Any], str] = {}
     pooled: list[dict[str, Any]] = []
     for d in dirs:
