@@ -80,13 +80,15 @@ EDGE_FRACTION = 0.05
 LEARNER_SPACES: dict[str, dict[str, Any]] = {
     "ppo": {"algo_kwargs.learning_rate": (1e-5, 3e-3), "algo_kwargs.gamma": [0.98, 0.99, 0.995, 0.999, 0.9995],
             "decimation": [1, 2, 5, 10, 20], "policy_kwargs.log_std_init": [-4.0, -3.0, -2.0, -1.0]},
-    "sac": {"algo_kwargs.learning_rate": (1e-4, 3e-3), "algo_kwargs.gamma": [0.95, 0.98, 0.99, 0.995, 0.999, 0.9995],
+    "sac": {"algo_kwargs.learning_rate": (1e-5, 3e-3), "algo_kwargs.gamma": [0.95, 0.98, 0.99, 0.995, 0.999, 0.9995, 0.9998],
             "decimation": [1, 2, 5, 10, 20], "algo_kwargs.tau": (0.001, 0.05)},
-    "td3": {"algo_kwargs.learning_rate": (1e-4, 3e-3), "algo_kwargs.gamma": [0.95, 0.98, 0.99, 0.995, 0.999, 0.9995],
+    "td3": {"algo_kwargs.learning_rate": (1e-5, 3e-3), "algo_kwargs.gamma": [0.95, 0.98, 0.99, 0.995, 0.999, 0.9995, 0.9998],
             "decimation": [1, 2, 5, 10, 20], "algo_kwargs.tau": (0.001, 0.05)},
 }
-# SAC's first search (discount up to 0.995) chose 0.995 on PaperSeat, the end of its list, hence SAC's
-# and TD3's discount up to PPO's 0.9995 (docs/results/tuning/sbx_sac_r1: that search, kept to compare)
+# SAC's rounds (docs/results/tuning/sbx_sac_r1, sbx_sac_r2: kept to compare): its first search (discount up
+# to 0.995) chose 0.995 on PaperSeat, hence the discount up to PPO's 0.9995; the second chose 0.9995 on
+# PaperSeat and TruckSeat and, on TruckSeat, a learning rate at 1e-4, hence the discount up to 0.9998 and
+# the learning rate down to PPO's 1e-5, kept by the range rule. TD3 searches SAC's space.
 # SBX's SAC and TD3 take SB3's arguments with SB3's defaults (train/configs/sbx_*): the same spaces
 LEARNER_SPACES.update({f"sbx_{name}": LEARNER_SPACES[name] for name in ("sac", "td3")})
 # A residual learner on smc_qft (its config: train/configs/ppo_residual_*, or its algorithm's with the
