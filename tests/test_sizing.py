@@ -20,8 +20,8 @@ def _line(algorithm, task, seed, x, score, split="validation", status="ok"):
 
 
 def _saturating(algorithm, offsets=(0.0, 0.1, -0.1), x=CHECKPOINTS, top=1.0):
-    """score(t) = top − exp(−t/τ) + the seed's offset on every task: every run's gain from
-    doubling B is exp(−B/τ) − exp(−2B/τ), whatever its offset."""
+    """score(t) = top − exp(−t/τ) + the seed's offset on every task: every run's gain from B to
+    a later B' is exp(−B/τ) − exp(−B'/τ), whatever its offset, largest at the horizon."""
     return [_line(algorithm, t, s, x, [top - math.exp(-v / TAU) + off for v in x])
             for t in TASKS for s, off in enumerate(offsets)]
 
@@ -31,18 +31,20 @@ def test_a_saturating_curve_is_flat_from_the_budget_its_closed_form_gives():
     m = sized["methods"]["ppo"]
     assert sized["algorithm"] == "ppo" and m["runs"] == 15 and m["tasks"] == sorted(TASKS)
     assert m["budgets"] == CHECKPOINTS and m["horizon"] == 6000.0
-    for b, g in zip(m["budgets"], m["gain"]):
+    for b, g, to in zip(m["budgets"], m["gain"], m["gain_to"]):
         if b > 3000.0:  # 2B beyond the horizon: no gain to measure
-            assert g is None
+            assert g is None and to is None
             continue
-        exact = math.exp(-b / TAU) - math.exp(-2 * b / TAU)
-        assert g[0] == pytest.approx(exact, abs=1e-12)
+        exact = math.exp(-b / TAU) - math.exp(-6000.0 / TAU)  # a rising curve gains most at the horizon
+        assert g[0] == pytest.approx(exact, abs=1e-12) and to == 6000.0
         assert g[1] <= g[0] <= g[2]
-    # exp(-2) - exp(-4) = 0.117 at 1 000 s; exp(-3) - exp(-6) = 0.047 < 0.05 at 1 500 s
+    # exp(-2) - exp(-12) = 0.135 at 1 000 s; exp(-3) - exp(-12) = 0.0498 < 0.05 at 1 500 s
     assert sized["flat_at"] == 1500.0
-    # a stricter threshold needs a larger budget: exp(-4) - exp(-8) = 0.018 at 2 000 s
+    assert {t: v["flat_at"] for t, v in sized["tasks"].items()} == dict.fromkeys(sorted(TASKS), 1500.0)
+    # a stricter threshold needs a larger budget: exp(-4) - exp(-12) = 0.018 at 2 000 s
     assert sizing.size_tier(_saturating("ppo"), flat_gain=0.02, n_resamples=200)["flat_at"] == 2000.0
-    # and one no budget of the horizon meets says so
+    # and one that no budget with 2B within the horizon meets says so (near the horizon, little is
+    # left to gain: 5 500 s gains exp(-11) - exp(-12) < 1e-4 there, which is not a flat curve)
     assert sizing.size_tier(_saturating("ppo"), flat_gain=1e-4, n_resamples=200)["flat_at"] is None
 
 
@@ -52,8 +54,36 @@ def test_a_curve_that_climbs_again_has_not_flattened():
     lines = [_line("sbx_sac", t, s, x, late) for t in TASKS for s in range(3)]
     sized = sizing.size_tier(lines, n_resamples=200)
     gains = dict(zip(sized["methods"]["sbx_sac"]["budgets"], sized["methods"]["sbx_sac"]["gain"]))
-    assert gains[1000.0][0] == pytest.approx(0.0) and gains[3000.0][0] == pytest.approx(0.3)
+    # doubling 1 000 s gains nothing, but the late climb is seen from there
+    assert gains[1000.0][0] == pytest.approx(0.3) and gains[3000.0][0] == pytest.approx(0.3)
     assert sized["flat_at"] is None
+
+
+def test_a_curve_that_peaks_beyond_the_doubled_budget_has_not_flattened_before_the_peak():
+    """Checkpoints 600 s apart: from 300 s, doubling lands halfway to a peak at 900 s and gains
+    0.04, under FLAT_GAIN, but the peak is 0.08 higher; the curve has flattened at its peak, from
+    which every later budget scores lower."""
+    x = [300.0 + 600.0 * k for k in range(5)]  # 300, 900, 1 500, 2 100, 2 700 s
+    peaked = [0.40, 0.48, 0.36, 0.37, 0.30]
+    lines = [_line("ppo", t, s, x, [v + 0.01 * s for v in peaked]) for t in TASKS for s in range(3)]
+    sized = sizing.size_tier(lines, n_resamples=200)
+    m = sized["methods"]["ppo"]
+    assert m["gain"][0][0] == pytest.approx(0.08) and m["gain_to"][0] == 900.0
+    assert m["gain"][1][0] < 0 and m["gain"][3] is None
+    assert sized["flat_at"] == 900.0
+
+
+def test_a_task_still_climbing_where_the_pooled_curve_is_flat_is_shown_apart():
+    """Four tasks flat from the first checkpoint, one climbing 0.3 to the horizon: the pooled IQM
+    trims that task's runs (the top quarter of the gains) and is flat at once; the task alone is not."""
+    x = np.asarray(CHECKPOINTS)
+    lines = [_line("ppo", t, s, x, 0.5 + (0.3 * x / x[-1] if t == "TruckSeatRoad" else 0.0 * x) + 0.01 * s)
+             for t in TASKS for s in range(4)]
+    sized = sizing.size_tier(lines, n_resamples=200)
+    assert sized["flat_at"] == CHECKPOINTS[0]
+    assert sized["tasks"]["TruckSeatRoad"]["flat_at"] is None
+    assert all(sized["tasks"][t]["flat_at"] == CHECKPOINTS[0] for t in TASKS if t != "TruckSeatRoad")
+    assert "| TruckSeatRoad | 4 | not within the horizon |" in "\n".join(sizing.table(sized))
 
 
 def test_checkpoints_that_end_on_a_whole_rollout_still_reach_the_doubled_budget():
@@ -99,7 +129,7 @@ def test_seat_env_size_writes_the_table_the_json_and_the_plot(tmp_path, capsys):
     (tmp_path / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in _saturating("ppo")))
     assert main(["size", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "| 1500 |" in out and "flat (doubling gains < 0.05) from 1500 s" in out
+    assert "| 1500 |" in out and "flat (gains from more experience < 0.05) from 1500 s" in out
     assert json.loads((tmp_path / sizing.SIZING_FILE).read_text())["flat_at"] == 1500.0
     assert (tmp_path / "sizing.png").stat().st_size > 0
     assert main(["size", str(tmp_path / "missing")]) == 2

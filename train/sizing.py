@@ -7,12 +7,15 @@ split, every run's checkpoints scored there (a sweep file's ``validation_curve: 
 module reads its ``results.jsonl``:
 
 * each run's curve, linearly interpolated in simulated seconds, gives its score at every budget
-  ``B`` of the grid (the checkpoints that every run of the method reached) and its **gain from
-  doubling**, ``score(2B) − score(B)``, paired within the run;
-* over the (task, training seed) runs, the IQM of the score and of the gain, each with its 95 %
+  ``B`` of the grid (the checkpoints that every run of the method reached) and its gain from any
+  larger budget ``B'``, ``score(B') − score(B)``, paired within the run;
+* over the (task, training seed) runs, the IQM of the score and of each gain, each with its 95 %
   stratified-bootstrap interval (``train.protocol.interval_estimates``, rliable's estimator);
-* the curve has **flattened at B** when doubling gains less than :data:`FLAT_GAIN` in IQM at
-  ``B`` and at every larger budget of the grid (a curve that flattens and climbs again has not):
+  the **gain from more experience** at ``B`` is the largest IQM gain over ``B' = 2B`` and every
+  budget of the grid above ``B``, measured where the horizon reaches ``2B`` (so that a budget
+  near the horizon, with little left to gain in, is not called flat);
+* the curve has **flattened at B** when that gain is below :data:`FLAT_GAIN` at ``B`` and at
+  every larger budget measured (a curve that climbs again, or that peaks beyond ``2B``, has not):
   the smallest such ``B`` is the method's size, ``None`` when the horizon holds none.
 
 The method sized is the best from-scratch learner of the sweep (the highest IQM at the common
@@ -42,9 +45,9 @@ from .atomic import atomic_write_text
 from .formatting import format_interval
 from .sweep import LEARNED, algorithm_label, read_results
 
-__all__ = ["FLAT_GAIN", "SIZING_FILE", "SizingError", "pooled_results", "curve_lines", "doubling_gains", "size_tier", "plot_sizing", "main"]
+__all__ = ["FLAT_GAIN", "SIZING_FILE", "SizingError", "pooled_results", "curve_lines", "experience_gains", "size_tier", "plot_sizing", "main"]
 
-#: The gain from doubling the budget below which a curve counts as flat, in score units (the
+#: The gain from more experience below which a curve counts as flat, in score units (the
 #: distance from the passive seat to ``smc_qft``): 5 % of it, the size of the protocol's other
 #: resolution, the episodes per cell that put each of ``smc_qft``'s metrics within ±5 %.
 FLAT_GAIN = 0.05
@@ -108,10 +111,12 @@ def _grid(curves: Sequence[Mapping[str, Sequence[float]]]) -> tuple[np.ndarray, 
     return x[(x >= start * (1 - _SAME_BUDGET)) & (x <= horizon * (1 + _SAME_BUDGET))], horizon
 
 
-def doubling_gains(lines: Sequence[Mapping[str, Any]], n_resamples: int = protocol.N_BOOTSTRAP) -> dict[str, Any]:
+def experience_gains(lines: Sequence[Mapping[str, Any]], n_resamples: int = protocol.N_BOOTSTRAP) -> dict[str, Any]:
     """One method's curves over its runs: per budget ``B`` of the grid, the IQM score at ``B`` and,
-    where ``2B`` is within the horizon, the IQM gain ``score(2B) − score(B)`` (each ``(point, low,
-    high)``, 95 % stratified bootstrap over the tasks' runs); ``{"budgets", "score", "gain",
+    where ``2B`` is within the horizon, its gain from more experience: the largest IQM of the
+    paired gains ``score(B') − score(B)`` over ``B' = 2B`` and every budget of the grid above
+    ``B`` (each ``(point, low, high)``, 95 % stratified bootstrap over the tasks' runs; the gain's
+    interval that of its ``B'``, ``gain_to``); ``{"budgets", "score", "gain", "gain_to",
     "horizon", "runs", "tasks"}``."""
     if not lines:
         raise SizingError("no finished line with a validation curve")
@@ -134,28 +139,34 @@ def doubling_gains(lines: Sequence[Mapping[str, Any]], n_resamples: int = protoc
     def estimate(values: Mapping[str, list[float]]) -> tuple[float, float, float]:
         return protocol.interval_estimates({"m": list(values.values())}, n_resamples=n_resamples)["m"]["IQM"]
 
-    score, gain = [], []
+    score, gain, gain_to = [], [], []
     for b in grid:
         score.append(estimate({t: [at(c, b) for c in runs] for t, runs in per_task.items()}))
-        doubled = 2 * b <= horizon * (1 + _SAME_BUDGET)
-        gain.append(estimate({t: [at(c, 2 * b) - at(c, b) for c in runs] for t, runs in per_task.items()})
-                    if doubled else None)
-    return {"budgets": [float(b) for b in grid], "score": score, "gain": gain, "horizon": horizon,
-            "runs": len(curves), "tasks": sorted(per_task)}
+        best, to = None, None
+        if 2 * b <= horizon * (1 + _SAME_BUDGET):
+            for later in sorted({2 * b, *(float(v) for v in grid if v > b * (1 + _SAME_BUDGET))}):
+                g = estimate({t: [at(c, later) - at(c, b) for c in runs] for t, runs in per_task.items()})
+                if best is None or g[0] > best[0]:
+                    best, to = g, later
+        gain.append(best)
+        gain_to.append(to)
+    return {"budgets": [float(b) for b in grid], "score": score, "gain": gain, "gain_to": gain_to,
+            "horizon": horizon, "runs": len(curves), "tasks": sorted(per_task)}
 
 
 def size_tier(results: Sequence[Mapping[str, Any]], algorithm: str | None = None, flat_gain: float = FLAT_GAIN,
               n_resamples: int = protocol.N_BOOTSTRAP) -> dict[str, Any]:
-    """The sizing of a sweep's results: ``{"algorithm", "flat_gain", "flat_at", "methods"}``,
-    ``methods`` each learner's :func:`doubling_gains`, ``flat_at`` the smallest budget (simulated
-    seconds) from which the sized method's doubling gains stay below ``flat_gain`` (None: not
-    within the horizon). ``algorithm``: the method to size (default: the best from scratch)."""
+    """The sizing of a sweep's results: ``{"algorithm", "flat_gain", "flat_at", "methods", "tasks"}``,
+    ``methods`` each learner's :func:`experience_gains`, ``flat_at`` the smallest budget (simulated
+    seconds) from which the sized method's gains from more experience stay below ``flat_gain`` (None: not
+    within the horizon), ``tasks`` the same of the sized method on each task alone (its seeds'
+    IQM, with its own ``flat_at``). ``algorithm``: the method to size (default: the best from scratch)."""
     if not (isinstance(flat_gain, (int, float)) and math.isfinite(flat_gain) and flat_gain > 0):
         raise SizingError(f"flat_gain must be a positive number, got {flat_gain!r}")
     lines = curve_lines(results)
     if not lines:
         raise SizingError("no finished line with a validation curve: run the sizing sweep with validation_curve: K")
-    methods = {a: doubling_gains(recs, n_resamples) for a, recs in sorted(lines.items())}
+    methods = {a: experience_gains(recs, n_resamples) for a, recs in sorted(lines.items())}
     if algorithm is None:
         scratch = {a: m for a, m in methods.items() if _from_scratch(a)}
         if not scratch:
@@ -163,7 +174,15 @@ def size_tier(results: Sequence[Mapping[str, Any]], algorithm: str | None = None
         algorithm = max(scratch, key=lambda a: scratch[a]["score"][-1][0])
     elif algorithm not in methods:
         raise SizingError(f"algorithm {algorithm!r} has no line with a validation curve; the sweep's: {sorted(methods)}")
-    m = methods[algorithm]
+    # each task's own curve beside the pooled one: where the pooled IQM is flat, one task may still climb
+    per_task = {t: experience_gains([r for r in lines[algorithm] if r["task"] == t], n_resamples)
+                for t in methods[algorithm]["tasks"]}
+    return {"algorithm": algorithm, "flat_gain": float(flat_gain), "flat_at": _flat_at(methods[algorithm], flat_gain),
+            "methods": methods, "tasks": {t: {**m, "flat_at": _flat_at(m, flat_gain)} for t, m in per_task.items()}}
+
+
+def _flat_at(m: Mapping[str, Any], flat_gain: float) -> float | None:
+    """The smallest budget of :func:`experience_gains`'s ``m`` from which its gains stay below ``flat_gain``."""
     flat_at = None
     for b, g in reversed(list(zip(m["budgets"], m["gain"]))):
         if g is None:
@@ -171,17 +190,26 @@ def size_tier(results: Sequence[Mapping[str, Any]], algorithm: str | None = None
         if g[0] >= flat_gain:
             break
         flat_at = b
-    return {"algorithm": algorithm, "flat_gain": float(flat_gain), "flat_at": flat_at, "methods": methods}
+    return flat_at
 
 
 def table(sized: Mapping[str, Any]) -> list[str]:
-    """The sized method's budgets, IQM scores and doubling gains as a Markdown table."""
+    """The sized method's budgets, IQM scores and gains from more experience as a Markdown table."""
     m = sized["methods"][sized["algorithm"]]
     rows = [f"`{sized['algorithm']}`, {m['runs']} runs on {', '.join(m['tasks'])} (IQM [95 % CI]):", "",
-            "| budget (s) | validation score | gain from doubling | flat |", "| --- | --- | --- | --- |"]
-    for b, s, g in zip(m["budgets"], m["score"], m["gain"]):
+            "| budget (s) | validation score | gain from more experience | at (s) | flat |",
+            "| --- | --- | --- | --- | --- |"]
+    for b, s, g, to in zip(m["budgets"], m["score"], m["gain"], m["gain_to"]):
         flat = "—" if g is None else ("yes" if g[0] < sized["flat_gain"] else "no")
-        rows.append(f"| {b:.0f} | {format_interval(s)} | {format_interval(g)} | {flat} |")
+        rows.append(f"| {b:.0f} | {format_interval(s)} | {format_interval(g)} | {'—' if to is None else f'{to:.0f}'} "
+                    f"| {flat} |")
+    rows += ["", "Each task alone (its seeds' IQM):", "", "| task | runs | flat from (s) | validation score there | at the horizon |",
+             "| --- | --- | --- | --- | --- |"]
+    for task, t in sized["tasks"].items():
+        at = t["flat_at"]
+        flat, there = ("not within the horizon", "—") if at is None else \
+            (f"{at:.0f}", format_interval(t["score"][t["budgets"].index(at)]))
+        rows.append(f"| {task} | {t['runs']} | {flat} | {there} | {format_interval(t['score'][-1])} |")
     return rows
 
 
@@ -219,7 +247,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="a sizing sweep's --out (split: validation, validation_curve: K), or several, pooled; "
                          "sizing.json and the plot go into the first")
     ap.add_argument("--algorithm", default=None, help="the method to size (default: the best from-scratch learner)")
-    ap.add_argument("--flat-gain", type=float, default=FLAT_GAIN, help="gain from doubling below which a curve is flat")
+    ap.add_argument("--flat-gain", type=float, default=FLAT_GAIN, help="gain from more experience below which a curve is flat")
     ap.add_argument("--no-plot", action="store_true")
     args = ap.parse_args(argv)
     try:
@@ -229,7 +257,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     print("\n".join(table(sized)))
     at = sized["flat_at"]
-    print(f"\n{sized['algorithm']}: " + (f"flat (doubling gains < {sized['flat_gain']:g}) from {at:.0f} s of simulated "
+    print(f"\n{sized['algorithm']}: " + (f"flat (gains from more experience < {sized['flat_gain']:g}) from {at:.0f} s of simulated "
                                          f"experience" if at is not None else
                                          f"not flat within its {sized['methods'][sized['algorithm']]['horizon']:.0f} s"))
     atomic_write_text(Path(args.out[0]) / SIZING_FILE, json.dumps(sized, indent=1) + "\n")
