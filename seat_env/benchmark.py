@@ -148,15 +148,16 @@ SEED_BASE: dict[str, int] = {split: SEED_RANGES[split].start for split in ALL_SP
 TRAINING_SEEDS = tuple(range(10))
 #: Training budgets by tier, per protocol version. Version 2: simulated seconds of experience
 #: summed over the training envs, the same for every method whatever its control rate and number of
-#: envs (:func:`budget_decisions` turns them into a run's decisions). The standard tier gives every
-#: method the experience SAC had at version 1's standard tier (300 000 decisions at 200 Hz:
-#: 1 500 s), the short tier SAC's at version 1's short tier (50 000 at 200 Hz: 250 s); both are
-#: provisional, to be re-sized from measured learning curves (docs/protocol.md). Version 1: agent
-#: decisions (SB3 ``num_timesteps``), so PPO at 1 kHz saw a fifth of the simulated time SAC and
-#: TD3 at 200 Hz did.
+#: envs (:func:`budget_decisions` turns them into a run's decisions). The standard tier is sized
+#: from learning curves: the budget from which the tuned best from-scratch learner's validation
+#: curve is flat (``train.sizing``; PPO's sizing sweep, docs/results/sizing_ppo: flat from its
+#: checkpoint at 897 s, PPO ending on a whole rollout within the tier). The short tier, every
+#: learner's tuning budget, gives SAC's experience at version 1's short tier (50 000 decisions at
+#: 200 Hz: 250 s). Version 1: agent decisions (SB3 ``num_timesteps``), so PPO at 1 kHz saw a fifth
+#: of the simulated time SAC and TD3 at 200 Hz did.
 PROTOCOL_BUDGETS: dict[int, dict[str, float]] = {
     1: {"smoke": 2_000, "short": 50_000, "standard": 300_000},
-    2: {"smoke": 2.0, "short": 250.0, "standard": 1_500.0},
+    2: {"smoke": 2.0, "short": 250.0, "standard": 900.0},
 }
 #: The unit of each version's budgets.
 BUDGET_UNITS: dict[int, str] = {1: "decisions", 2: "simulated seconds"}

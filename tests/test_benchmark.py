@@ -106,7 +106,7 @@ def test_bad_input_is_refused_naming_it(call, error):
 def test_budgets_are_simulated_seconds_alike_for_every_method():
     """Protocol 2's tiers are simulated seconds; a method acting at 200 Hz (decimation 5) gets a
     fifth of the decisions of one at 1 kHz for the same tier, and the standard tier gives every
-    method at least what SAC (200 Hz) had at protocol 1's standard tier."""
+    method more than the tuning's short tier."""
     period = benchmark.decision_period("TruckSeat")
     for tier, seconds in benchmark.BUDGETS.items():
         fast = benchmark.budget_decisions(seconds, "TruckSeat")
@@ -114,8 +114,7 @@ def test_budgets_are_simulated_seconds_alike_for_every_method():
         assert fast == round(seconds / period) and slow == round(seconds / (5 * period)), tier
         assert benchmark.budget_decisions(seconds, "TruckSeat", env_kwargs={"control_period": 2 * period}) \
             == round(fast / 2)
-    v1 = benchmark.PROTOCOL_BUDGETS[1]
-    assert benchmark.BUDGETS["standard"] >= v1["standard"] * 5 * period  # SAC's 300 000 decisions at 200 Hz
+    assert benchmark.BUDGETS["standard"] > benchmark.BUDGETS["short"] > benchmark.BUDGETS["smoke"]
     assert benchmark.budget_seconds("short") == benchmark.BUDGETS["short"]
     assert list(benchmark.PROTOCOL_BUDGETS[1]) == list(benchmark.BUDGETS)  # the same tiers
 

@@ -16,7 +16,8 @@ from seat_env.road.sweep import sweep_frequency_hz
 
 #: Training seeds covered (the protocol's ten), envs per training seed (the largest
 #: ``num_envs`` of a shipped config is 16) and episodes per training env (the standard tier's
-#: longest run, SAC's 4 envs at 375 s each, is 38 episodes of 10 s).
+#: longest run, SAC's 4 envs at 225 s each, is 23 episodes of 10 s; PPO's sizing sweep, 16 envs
+#: at 187.5 s each, 19).
 TRAINING_SEEDS = benchmark.TRAINING_SEEDS
 TRAINING_ENVS = 16
 TRAINING_EPISODES = 40

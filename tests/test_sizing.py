@@ -154,3 +154,16 @@ def test_sizing_sweeps_run_apart_are_pooled_and_a_run_held_twice_is_refused(tmp_
     assert "ppo on PaperSeat, seed 0" in err and str(tmp_path / "ppo") in err and str(tmp_path / "both") in err
     with pytest.raises(sizing.SizingError, match="the same folder given twice"):
         sizing.pooled_results([tmp_path / "ppo", tmp_path / "sac", tmp_path / "ppo" / ".." / "ppo"])
+
+
+def test_the_standard_tier_is_the_shipped_sizing_s():
+    """seat_env.benchmark's standard tier is where the shipped sizing sweep's curve flattens (PPO's
+    checkpoints end on a whole rollout within it: the same budget within train.sizing's tolerance)."""
+    from pathlib import Path
+
+    from seat_env import benchmark
+
+    shipped = Path(__file__).resolve().parent.parent / "docs" / "results" / "sizing_ppo"
+    sized = sizing.size_tier(sizing.pooled_results([shipped]), n_resamples=200)
+    assert sized["algorithm"] == "ppo" and sized["methods"]["ppo"]["runs"] == 25
+    assert sized["flat_at"] == pytest.approx(benchmark.BUDGETS["standard"], rel=sizing._SAME_BUDGET)

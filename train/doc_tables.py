@@ -440,6 +440,13 @@ def results_summary(folder: str) -> str:
     return "\n".join(out)
 
 
+def sizing(*folders: str) -> str:
+    """``seat-env size``'s tables of shipped sizing sweeps (their results files, pooled)."""
+    from .sizing import pooled_results, size_tier, table
+
+    return "\n".join(table(size_tier(pooled_results([ROOT / f for f in folders]))))
+
+
 def run_times(folder: str) -> str:
     """Wall time per run of each method of a shipped sweep, from its results file."""
     from .report import score_table
@@ -506,6 +513,7 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "tuning_progress": tuning_progress,
     "results_summary": results_summary,
     "run_times": run_times,
+    "sizing": sizing,
     "per_task": per_task,
     "task_ratios": task_ratios,
     "aggregate": aggregate,

@@ -1,9 +1,10 @@
 # The standard sweep of the protocol (docs/protocol.md): every learning method from scratch on
 # every official task, 10 training seeds (the protocol's minimum for a published comparison), the
 # standard budget, plus the reference policies. The residual learners join once they are tuned on
-# validation (train/tuning.py; protocol 1 chose their recipes on test). The standard tier is 1 500 s of simulated experience summed over the training
-# envs for every method (1 500 000 decisions of PPO at 1 kHz, 300 000 of SAC and TD3 at 200 Hz),
-# provisional until learning curves size it (docs/protocol.md, "Budgets, seeds and episodes").
+# validation (train/tuning.py; protocol 1 chose their recipes on test). The standard tier is 900 s of
+# simulated experience summed over the training envs for every method (900 000 decisions at 1 kHz,
+# 180 000 at 200 Hz), sized from tuned PPO's validation curves (docs/results.md, "Sizing the
+# standard tier").
 # SAC and TD3 run their configs' replay ratio (a gradient step per 4 decisions); on the 2-core VM
 # it runs in parts across days (resumable), on a Ray cluster with --address.
 name: standard
