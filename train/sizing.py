@@ -139,16 +139,21 @@ def experience_gains(lines: Sequence[Mapping[str, Any]], n_resamples: int = prot
     def estimate(values: Mapping[str, list[float]]) -> tuple[float, float, float]:
         return protocol.interval_estimates({"m": list(values.values())}, n_resamples=n_resamples)["m"]["IQM"]
 
+    def gains(b: float, later: float) -> dict[str, list[float]]:
+        return {t: [at(c, later) - at(c, b) for c in runs] for t, runs in per_task.items()}
+
+    def pooled_iqm(values: Mapping[str, list[float]]) -> float:
+        return float(protocol.iqm(np.concatenate([np.asarray(v, dtype=float) for v in values.values()])))
+
     score, gain, gain_to = [], [], []
     for b in grid:
         score.append(estimate({t: [at(c, b) for c in runs] for t, runs in per_task.items()}))
-        best, to = None, None
+        to = None
         if 2 * b <= horizon * (1 + _SAME_BUDGET):
-            for later in sorted({2 * b, *(float(v) for v in grid if v > b * (1 + _SAME_BUDGET))}):
-                g = estimate({t: [at(c, later) - at(c, b) for c in runs] for t, runs in per_task.items()})
-                if best is None or g[0] > best[0]:
-                    best, to = g, later
-        gain.append(best)
+            # the largest point estimate chooses B'; only its interval is bootstrapped
+            to = max(sorted({2 * b, *(float(v) for v in grid if v > b * (1 + _SAME_BUDGET))}),
+                     key=lambda later: pooled_iqm(gains(b, later)))
+        gain.append(None if to is None else estimate(gains(b, to)))
         gain_to.append(to)
     return {"budgets": [float(b) for b in grid], "score": score, "gain": gain, "gain_to": gain_to,
             "horizon": horizon, "runs": len(curves), "tasks": sorted(per_task)}
