@@ -31,8 +31,8 @@ they make: the tier's), ``simulated_seconds``, ``decisions`` and ``gradient_step
 the training took: PPO's budget is the whole rollouts within the tier, never more; 0
 for a reference policy), ``learning_curve`` (the training-time evaluations against simulated
 seconds: :func:`train.training.learning_curve`; null for a reference policy), ``validation_curve``
-(with the file's ``validation_curve: K``: about K of the trial's checkpoints, evenly spaced and the
-last, scored on the validation cells against simulated seconds, :func:`train.curves.validation_curve`,
+(with the file's ``validation_curve: K``: at most K of the trial's checkpoints, every ⌈n/K⌉-th of its n counted
+back from the last, scored on the validation cells against simulated seconds, :func:`train.curves.validation_curve`,
 the anchors on those cells evaluated once per task in ``DIR/curve_anchors.json``; else null), ``split``, ``protocol_version`` (:data:`seat_env.benchmark.PROTOCOL_VERSION`), ``config`` (overrides), ``versions``, ``wall_time_s`` (training over all the trial's
 attempts, up to the checkpoint each resumed from, plus the last attempt's evaluation),
 ``wall_time_complete`` (False where a resumed trial's earlier training time is unknown: a
