@@ -260,7 +260,7 @@ def test_the_sizing_sweep_trains_the_shipped_tuning_past_twice_the_standard_tier
     from train import tuning
 
     spec = sweep.load_sweep(ROOT / "train" / "sweeps" / "sizing_ppo.yaml")
-    assert spec["split"] == "validation" and spec["validation_curve"] >= 10  # curves a doubling can be read off
+    assert spec["split"] == "validation" and spec["validation_curve"] >= 10  # curves the sizing reads gains off
     assert spec["budget"] >= 2 * benchmark.budget_seconds("standard")
     assert sorted(spec["tasks"]) == sorted(benchmark.OFFICIAL_TASKS)
     shipped = json.loads(tuning.LEARNERS_TUNED_PATH.read_text(encoding="utf-8"))["tasks"]
