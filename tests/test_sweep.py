@@ -222,7 +222,7 @@ def test_a_failing_trial_is_recorded_and_the_others_run(tmp_path):
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--no-progress"]) == 1  # the errored ones re-run
 
 
-SHIPPED_SWEEPS = {"smoke": 4, "short": 3 * 5 * 5 + 6 * 5, "standard": 1 * 5 * 10,
+SHIPPED_SWEEPS = {"smoke": 4, "short": 3 * 5 * 5 + 6 * 5, "standard": 2 * 5 * 10,
                   "references": 9 * 5,
                   "residual_variants": 2 * 5 * 5 + 5, "residual_standard": 5 * 5 + 5,
                   "residual_history": 5 * 5 + 5, "residual_lowpass": 5 * 5 + 5, "sizing_ppo": 5 * 5}

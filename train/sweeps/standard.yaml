@@ -20,3 +20,4 @@ tasks: [PaperSeat, TruckSeat, TruckSeatRandom, TruckSeatRoad, TruckSeatBump]
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 algorithms:
   - {name: ppo, tuned: train/configs/tuned_learners.json}
+  - {name: sbx_sac, tuned: train/configs/tuned_learners.json}
