@@ -125,3 +125,15 @@ def test_per_task_cells_carry_the_test_episodes_noise():
     for task in ("TruckSeatRandom", "**all five**"):
         iqm, low, high = (float(v) for v in re.match(r"(?:IQM )?(\S+) \[(\S+), (\S+)\]", cells[task]).groups())
         assert low < iqm < high, cells[task]
+
+
+def test_the_tuning_cost_table_has_every_kept_tuning_and_its_trials():
+    from train import tuning
+
+    rows = doc_tables._table_rows(doc_tables.tuning_cost().splitlines())
+    kept = sorted(p.parent for p in (ROOT / "docs" / "results" / "tuning").glob(f"*/{tuning.TRIAL_RESULTS}"))
+    assert [r[0] for r in rows[:-1]] == [f"`{p.name}`" for p in kept]
+    counts = [len(tuning.recorded_trials(p)) for p in kept]
+    assert [int(r[2]) for r in rows[:-1]] == counts and rows[-1][:3] == ["all", "", str(sum(counts))]
+    assert all(int(r[1]) == len(tuning.done_entries(p)) for r, p in zip(rows, kept))
+    assert float(rows[-1][3]) == pytest.approx(sum(float(r[3]) for r in rows[:-1]), abs=0.05 * len(kept))

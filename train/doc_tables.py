@@ -305,6 +305,23 @@ def tuning_progress(folder: str) -> str:
     return _tuned_table(tasks, policies, lambda p: p, load_space(own) if own.is_file() else None)
 
 
+def tuning_cost() -> str:
+    """What each learner tuning kept in ``docs/results/tuning`` has cost so far: its tasks done,
+    its trials (the defaults and the searched, every task) and their training time summed, from
+    its ``trial_results.jsonl`` (a trial's ``wall_time_s``: the training alone, one core)."""
+    from .tuning import TRIAL_RESULTS, done_entries, recorded_trials
+
+    out = ["| tuning | tasks done | trials | training, h of one core |", "| --- | --- | --- | --- |"]
+    hours = trials = 0
+    for path in sorted((ROOT / "docs" / "results" / "tuning").glob(f"*/{TRIAL_RESULTS}")):
+        rows = recorded_trials(path.parent).values()
+        spent = sum(r["wall_time_s"] for r in rows) / 3600
+        out.append(f"| `{path.parent.name}` | {len(done_entries(path.parent))} | {len(rows)} | {spent:.1f} |")
+        hours, trials = hours + spent, trials + len(rows)
+    out.append(f"| all | | {trials} | {hours:.1f} |")
+    return "\n".join(out)
+
+
 # --------------------------------------------------------------------------- shipped results
 def _report_section(folder: str, heading: str) -> list[str]:
     """The lines of one section of a shipped report (``DIR/report/report.md``, itself tested to be
@@ -539,6 +556,7 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "results_per_metric": results_per_metric,
     "results_against_bar": results_against_bar,
     "tuning_progress": tuning_progress,
+    "tuning_cost": tuning_cost,
     "results_summary": results_summary,
     "run_times": run_times,
     "sizing": sizing,
