@@ -412,13 +412,15 @@ def test_the_learners_table_shows_each_shipped_choice_and_its_edges(tmp_path, mo
 
     monkeypatch.setattr(tuning, "LEARNERS_TUNED_PATH", tmp_path / "none.json")
     assert doc_tables.tuned_learners() == "No learner's choices are shipped yet."
+    space = tuning.LEARNER_SPACES["ppo_residual"]
+    rate, interval = 0.97 * space["algo_kwargs.learning_rate"][1], space["decimation"][-1]  # both at the top
     entry = {**_entry([(0.5, False), (0.0, True)], (0.0, True)), "validation_score": 0.5,
-             "config": {"algo_kwargs.learning_rate": 2.9e-3, "decimation": 20, "zero_init": True}}
+             "config": {"algo_kwargs.learning_rate": rate, "decimation": interval, "zero_init": True}}
     path = tmp_path / "tuned_learners.json"
     path.write_text(json.dumps({"tasks": {"TruckSeat": {"ppo_residual": entry}}}))
     monkeypatch.setattr(tuning, "LEARNERS_TUNED_PATH", path)
     row = doc_tables.tuned_learners().splitlines()[2]
-    assert row == ("| TruckSeat | `ppo_residual` | algo_kwargs.learning_rate 0.0029, decimation 20, zero_init True | "
+    assert row == (f"| TruckSeat | `ppo_residual` | algo_kwargs.learning_rate {rate:.3g}, decimation {interval}, zero_init True | "
                    "algo_kwargs.learning_rate (high), decimation (high) | 0.500 | 0.000 | 2: 0.500, 1 |")
 
 
